@@ -1,0 +1,247 @@
+"""One closed-loop episode: SUMO warms the ego up (the expert), then the planner drives it through moveToXY."""
+from __future__ import annotations
+
+import json
+import math
+import random
+import time as wallclock
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from agent import geometry
+from agent.follower import TrajectoryFollower
+from agent.monitors import default_monitors, summarize
+from agent.networks import EgoRoute, Network
+from agent.planners.base import Planner
+from agent.scene import EgoTrack, RouteTracker, SceneBuilder, category_of
+from agent.sim import STEP_LENGTH, Simulation, SimulationError
+from agent.types import Event, Neighbors, Pose, StepFrame
+
+INSERT_TIMEOUT = 120.0  # s of sim time to wait for SUMO to insert the ego
+ROUTE_END_MARGIN = 10.0  # m before the end of the route at which the episode ends (the route is done)
+AUTO_DEPART_DELAY = 20.0  # s after the scenario's begin at which an auto-routed ego departs
+MIN_AUTO_ROUTE = 300.0  # m
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """What to drive: a network, a route (None = auto), a seed and the durations."""
+
+    network: Network
+    route: EgoRoute | None
+    seed: int = 0
+    duration: float = 60.0  # s of planner control
+    warmup: float = 3.0  # s SUMO drives the ego after insertion (gives the planner a history)
+    replan_period: float = 0.5  # s between planner calls
+    gui: bool = False
+
+
+@dataclass
+class EpisodeResult:
+    """Outcome of one episode: metrics (deterministic for a seed), timing (wall clock) and events."""
+
+    status: str  # 'completed', 'route_complete', 'ego_lost', 'error'
+    reason: str
+    metrics: dict[str, Any]
+    timing: dict[str, Any]
+    events: list[Event] = field(default_factory=list)
+
+
+def _round(values, ndigits: int = 3) -> list[float]:
+    return [round(float(v), ndigits) for v in values]
+
+
+def pick_auto_route(sim: Simulation, seed: int) -> EgoRoute:
+    """A drivable ego route from the scenario's own demand, else a random valid route of useful length."""
+    rng = random.Random(seed)
+    drivable_edges = {ln.edge_id for ln in sim.roadmap.lanes.values() if ln.drivable and not ln.internal}
+
+    def usable(edges: list[str]) -> bool:
+        return (len(edges) >= 2 and all(e in drivable_edges for e in edges)
+                and sum(sim.edge_length(e) for e in edges) >= MIN_AUTO_ROUTE)
+
+    candidates = [r for r in sim.demand_routes() if usable(r)]
+    if not candidates:
+        edges = sorted(drivable_edges)
+        for _ in range(300):
+            route = sim.find_route(rng.choice(edges), rng.choice(edges))
+            if usable(route):
+                candidates = [route]
+                break
+    if not candidates:
+        raise SimulationError(f"no drivable route of at least {MIN_AUTO_ROUTE:.0f} m found in the scenario")
+    edges = rng.choice(candidates[:10])
+    return EgoRoute("auto", tuple(edges), sim.time + AUTO_DEPART_DELAY, "picked from the scenario's demand")
+
+
+class Episode:
+    """Runs one episode; `log` (a text file) receives one JSON line per step when given."""
+
+    def __init__(self, config: EpisodeConfig, planner: Planner, log: TextIO | None = None):
+        self.config = config
+        self.planner = planner
+        self.log = log
+
+    def run(self) -> EpisodeResult:
+        cfg = self.config
+        start_wall = wallclock.perf_counter()
+        try:
+            sim = Simulation(cfg.network.sumocfg, cfg.seed, gui=cfg.gui)
+        except SimulationError as exc:
+            return self._result("error", str(exc), {}, [], [], start_wall, 0)
+        try:
+            return self._drive(sim, start_wall)
+        except SimulationError as exc:
+            return self._result("error", str(exc), {}, [], [], start_wall, 0)
+        finally:
+            sim.close()
+
+    # ------------------------------------------------------------ the loop
+    def _drive(self, sim: Simulation, start_wall: float) -> EpisodeResult:
+        cfg, planner = self.config, self.planner
+        route = cfg.route or pick_auto_route(sim, cfg.seed)
+        self.route = route
+        sim.add_ego(list(route.edges), route.depart)
+        while not sim.ego_present():
+            if sim.time > route.depart + INSERT_TIMEOUT:
+                return self._result("error", f"SUMO did not insert the ego within {INSERT_TIMEOUT:.0f} s", {}, [], [],
+                                    start_wall, 0)
+            sim.step()
+
+        dt = STEP_LENGTH
+        track = EgoTrack(dt)
+        tracker = RouteTracker(sim.roadmap, list(route.edges), [sim.edge_length(e) for e in route.edges])
+        builder = SceneBuilder(sim.roadmap)
+        reading = sim.read_ego()
+        track.append(reading.x, reading.y, reading.yaw, reading.speed)
+        for _ in range(int(round(cfg.warmup / dt))):
+            sim.step()
+            if not sim.ego_present():
+                return self._result("error", "the ego left the simulation during warm-up", {}, [], [], start_wall, 0)
+            reading = sim.read_ego()
+            track.append(reading.x, reading.y, reading.yaw, reading.speed)
+            tracker.update(reading)
+
+        drives = planner.drives_ego
+        if drives:
+            sim.take_over()
+        sim.subscribe_ego()
+        monitors = default_monitors(sim.roadmap)
+        follower = TrajectoryFollower()
+        progress_start = tracker.progress
+        expected_route = tuple(route.edges)
+        events: list[Event] = []
+        latencies: list[float] = []
+        status, reason = "completed", f"drove {cfg.duration:.0f} s"
+        next_plan_time = sim.time
+        steps = 0
+        for _ in range(int(round(cfg.duration / dt))):
+            now = sim.time
+            prev = track.last
+            plan_record = None
+            if drives and now >= next_plan_time - 1e-6:
+                scene = builder.build(now, reading, track, sim.read_neighbors(), tracker, sim.next_signal(),
+                                      sim.all_signal_states())
+                t0 = wallclock.perf_counter()
+                plan = planner.plan(scene)
+                latencies.append(wallclock.perf_counter() - t0)
+                follower.set_plan(plan, (reading.x, reading.y, reading.yaw), now, track.speed(), track.yaw_rate())
+                next_plan_time = now + cfg.replan_period
+                plan_record = (plan, (reading.x, reading.y, reading.yaw))
+            if drives:
+                x, y, yaw = follower.pose_at(now + dt)
+                sim.move_ego(x, y, yaw, reading.length)
+            sim.step()
+            steps += 1
+            if not sim.ego_present() or sim.teleported_or_removed():
+                status, reason = "ego_lost", f"SUMO removed or teleported the ego at t={sim.time:.1f}s"
+                break
+            reading = sim.read_ego()
+            if drives:
+                speed = math.hypot(x - prev[0], y - prev[1]) / dt
+                reading_xyyaw = (x, y, yaw)
+            else:
+                speed = reading.speed
+                reading_xyyaw = (reading.x, reading.y, reading.yaw)
+            track.append(*reading_xyyaw, speed)
+            tracker.update(reading)
+            if drives:
+                expected_route = self._keep_route(sim, reading, tracker, expected_route)
+            frame = self._frame(sim, builder, reading, reading_xyyaw, prev, speed, tracker, progress_start)
+            step_events = [e for m in monitors for e in m.update(frame)]
+            events += step_events
+            if self.log is not None:
+                self._log_step(frame, step_events, plan_record)
+            if tracker.remaining() < ROUTE_END_MARGIN:
+                status, reason = "route_complete", f"reached the end of route '{route.name}'"
+                break
+        metrics = summarize(monitors)
+        return self._result(status, reason, metrics, events, latencies, start_wall, steps)
+
+    @staticmethod
+    def _keep_route(sim: Simulation, reading, tracker: RouteTracker, expected: tuple[str, ...]) -> tuple[str, ...]:
+        """Undo SUMO's route rewrites after off-route moves, so getNextTLS keeps seeing the route's signals."""
+        current = sim.ego_route()
+        if current == expected or reading.road_id != tracker.route[tracker.index]:
+            return expected
+        wanted = tuple(tracker.route[tracker.index:])
+        sim.set_ego_route(list(wanted))
+        return sim.ego_route()
+
+    @staticmethod
+    def _frame(sim: Simulation, builder: SceneBuilder, reading, pose, prev, speed: float,
+               tracker: RouteTracker, progress_start: float) -> StepFrame:
+        x, y, yaw = pose
+        neighbors = sim.read_neighbors()
+        if neighbors:
+            arr = np.array([(n.x, n.y, n.yaw, n.speed, n.length, n.width) for n in neighbors])
+            nb = Neighbors(tuple(n.id for n in neighbors), tuple(category_of(n.vclass) for n in neighbors),
+                           *(arr[:, i] for i in range(6)))
+        else:
+            nb = Neighbors.empty()
+        front_prev = geometry.center_to_front_bumper(prev[0], prev[1], prev[2], reading.length)
+        front = geometry.center_to_front_bumper(x, y, yaw, reading.length)
+        return StepFrame(
+            time=sim.time, dt=STEP_LENGTH, ego=Pose(float(x), float(y), float(yaw)), ego_length=reading.length,
+            ego_width=reading.width, ego_speed=speed, ego_front_prev=front_prev, ego_front=front,
+            speed_limit=tracker.approach_limit, route_progress=tracker.progress - progress_start, neighbors=nb,
+            stop_lines=builder.stop_line_candidates(reading, tracker, sim.signal_states),
+            sumo_collisions=sim.collisions_with_ego())
+
+    def _log_step(self, frame: StepFrame, events: list[Event], plan_record) -> None:
+        row: dict[str, Any] = {"t": round(frame.time, 2), "ego": _round((frame.ego.x, frame.ego.y, frame.ego.yaw)),
+                               "v": round(frame.ego_speed, 3), "progress": round(frame.route_progress, 2)}
+        if events:
+            row["events"] = [{"kind": e.kind, **e.details} for e in events]
+        if plan_record is not None:
+            plan, origin = plan_record
+            row["plan"] = [_round(p) for p in geometry.poses_from_frame(plan.poses, origin)]
+            row["chain"] = plan.chain
+            row["plan_meta"] = {k: v for k, v in plan.meta.items() if isinstance(v, (str, int, float, bool))}
+        self.log.write(json.dumps(row) + "\n")
+
+    def _result(self, status: str, reason: str, metrics: dict, events: list[Event], latencies: list[float],
+                start_wall: float, steps: int) -> EpisodeResult:
+        cfg = self.config
+        route = getattr(self, "route", cfg.route)
+        info = {"network": cfg.network.name, "route": route.name if route else "auto",
+                "route_edges": list(route.edges) if route else [], "seed": cfg.seed, "planner": self.planner.name,
+                "status": status, "reason": reason, "steps": steps, "sim_seconds": round(steps * STEP_LENGTH, 2)}
+        wall = wallclock.perf_counter() - start_wall
+        lat = np.array(latencies) * 1000.0
+        timing = {"wall_seconds": round(wall, 3), "steps_per_second": round(steps / wall, 1) if wall > 0 else 0.0,
+                  "planner_calls": len(lat),
+                  "planner_ms_median": round(float(np.median(lat)), 3) if len(lat) else None,
+                  "planner_ms_p95": round(float(np.percentile(lat, 95)), 3) if len(lat) else None,
+                  "planner_ms_max": round(float(lat.max()), 3) if len(lat) else None}
+        return EpisodeResult(status, reason, {**info, **metrics}, timing, events)
+
+
+def write_outputs(result: EpisodeResult, out_dir: Path) -> None:
+    """metrics.json (deterministic for a seed) and timing.json (wall clock) into out_dir."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "metrics.json").write_text(json.dumps(result.metrics, indent=2, sort_keys=True) + "\n")
+    (out_dir / "timing.json").write_text(json.dumps(result.timing, indent=2, sort_keys=True) + "\n")

@@ -1,0 +1,231 @@
+"""The one geometry module: frames, reference points, oriented boxes, polylines and the geometric rules.
+
+Monitors, the rule planner's proposal scoring and the InstructChain's collision step all call these functions, so
+"is this a collision", "is this off-road" and "did it cross the stop line" have exactly one definition each.
+All functions are pure numpy/shapely; angles in radians, CCW from +x, unless a name says SUMO.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+
+OFFROAD_TOLERANCE = 0.3  # m a box corner may lie outside the drivable area (nuPlan's tolerance)
+REAR_AXLE_FRACTION = 0.3  # rear axle sits this fraction of the length behind the box centre
+WHEELBASE_FRACTION = 0.6  # wheelbase as a fraction of the vehicle length
+
+
+# ---------------------------------------------------------------- angles and frames
+def wrap_angle(a):
+    """Wrap angle(s) to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def sumo_angle_to_yaw(angle_deg: float) -> float:
+    """SUMO heading (degrees, 0 = north, clockwise) -> yaw (rad, 0 = east, CCW)."""
+    return float(wrap_angle(math.radians(90.0 - angle_deg)))
+
+
+def yaw_to_sumo_angle(yaw: float) -> float:
+    """Yaw (rad, CCW from east) -> SUMO heading (degrees, 0 = north, clockwise), in [0, 360)."""
+    return (90.0 - math.degrees(yaw)) % 360.0
+
+
+def to_frame(points: np.ndarray, origin: tuple[float, float, float]) -> np.ndarray:
+    """World points (..., 2) into the frame whose pose in the world is `origin` (x, y, yaw)."""
+    ox, oy, oyaw = origin
+    c, s = math.cos(oyaw), math.sin(oyaw)
+    d = np.asarray(points, dtype=float) - (ox, oy)
+    return np.stack([d[..., 0] * c + d[..., 1] * s, -d[..., 0] * s + d[..., 1] * c], axis=-1)
+
+
+def from_frame(points: np.ndarray, origin: tuple[float, float, float]) -> np.ndarray:
+    """Points (..., 2) given in the frame `origin` back into the world frame."""
+    ox, oy, oyaw = origin
+    c, s = math.cos(oyaw), math.sin(oyaw)
+    p = np.asarray(points, dtype=float)
+    return np.stack([ox + p[..., 0] * c - p[..., 1] * s, oy + p[..., 0] * s + p[..., 1] * c], axis=-1)
+
+
+def poses_to_frame(poses: np.ndarray, origin: tuple[float, float, float]) -> np.ndarray:
+    """World poses (..., 3) into the frame `origin`."""
+    poses = np.asarray(poses, dtype=float)
+    xy = to_frame(poses[..., :2], origin)
+    return np.concatenate([xy, wrap_angle(poses[..., 2:3] - origin[2])], axis=-1)
+
+
+def poses_from_frame(poses: np.ndarray, origin: tuple[float, float, float]) -> np.ndarray:
+    """Poses (..., 3) in the frame `origin` back into the world frame."""
+    poses = np.asarray(poses, dtype=float)
+    xy = from_frame(poses[..., :2], origin)
+    return np.concatenate([xy, wrap_angle(poses[..., 2:3] + origin[2])], axis=-1)
+
+
+# ---------------------------------------------------------------- reference points of a vehicle
+def front_bumper_to_center(x: float, y: float, yaw: float, length: float) -> tuple[float, float]:
+    """SUMO reports the front bumper centre; the box centre lies length/2 behind it."""
+    return x - 0.5 * length * math.cos(yaw), y - 0.5 * length * math.sin(yaw)
+
+
+def center_to_front_bumper(x: float, y: float, yaw: float, length: float) -> tuple[float, float]:
+    """Box centre -> front bumper centre (what moveToXY expects)."""
+    return x + 0.5 * length * math.cos(yaw), y + 0.5 * length * math.sin(yaw)
+
+
+def rear_axle_offset(length: float) -> float:
+    """Distance (m) from the box centre back to the rear axle, used by the kinematic bicycle model."""
+    return REAR_AXLE_FRACTION * length
+
+
+def wheelbase(length: float) -> float:
+    """Wheelbase (m) assumed for a vehicle of this length."""
+    return WHEELBASE_FRACTION * length
+
+
+# ---------------------------------------------------------------- oriented boxes
+def box_corners(x, y, yaw, length, width) -> np.ndarray:
+    """Corners (..., 4, 2) of oriented boxes, counter-clockwise from front-left. Inputs broadcast."""
+    x, y, yaw, length, width = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, yaw, length, width)))
+    c, s = np.cos(yaw), np.sin(yaw)
+    hl, hw = 0.5 * length, 0.5 * width
+    local = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])  # (4, 2) in units of (hl, hw)
+    lx = local[:, 0] * hl[..., None]
+    ly = local[:, 1] * hw[..., None]
+    cx = x[..., None] + lx * c[..., None] - ly * s[..., None]
+    cy = y[..., None] + lx * s[..., None] + ly * c[..., None]
+    return np.stack([cx, cy], axis=-1)
+
+
+def _axes(corners: np.ndarray) -> np.ndarray:
+    """The two edge normals (..., 2, 2) of boxes given by their corners."""
+    e1 = corners[..., 1, :] - corners[..., 0, :]
+    e2 = corners[..., 2, :] - corners[..., 1, :]
+    axes = np.stack([e1, e2], axis=-2)
+    return axes / np.maximum(np.linalg.norm(axes, axis=-1, keepdims=True), 1e-12)
+
+
+def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether oriented boxes overlap (separating-axis test). a, b: corners (..., 4, 2), broadcast; touching counts."""
+    a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+    axes = np.concatenate([_axes(a), _axes(b)], axis=-2)  # (..., 4, 2)
+    pa = np.einsum("...kd,...cd->...kc", axes, a)  # (..., 4 axes, 4 corners)
+    pb = np.einsum("...kd,...cd->...kc", axes, b)
+    separated = (pa.max(-1) < pb.min(-1)) | (pb.max(-1) < pa.min(-1))
+    return ~separated.any(-1)
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ab = b - a
+    t = np.clip(np.einsum("...d,...d->...", p - a, ab) / np.maximum(np.einsum("...d,...d->...", ab, ab), 1e-12), 0, 1)
+    return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+
+
+def box_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Minimum distance (m) between oriented boxes (..., 4, 2); 0 where they overlap."""
+    a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+    a_edges0, a_edges1 = a, np.roll(a, -1, axis=-2)
+    b_edges0, b_edges1 = b, np.roll(b, -1, axis=-2)
+    # corners of a against edges of b, and the reverse: (..., 4 corners, 4 edges)
+    d_ab = _point_segment_distance(a[..., :, None, :], b_edges0[..., None, :, :], b_edges1[..., None, :, :])
+    d_ba = _point_segment_distance(b[..., :, None, :], a_edges0[..., None, :, :], a_edges1[..., None, :, :])
+    d = np.minimum(d_ab.min(axis=(-1, -2)), d_ba.min(axis=(-1, -2)))
+    return np.where(boxes_overlap(a, b), 0.0, d)
+
+
+def bumper_lines(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Front and rear bumper segments (..., 2, 2) of boxes from box_corners' corner order."""
+    return corners[..., [0, 3], :], corners[..., [1, 2], :]
+
+
+def segment_hits_box(seg: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Whether a segment (..., 2, 2) touches or enters an oriented box (..., 4, 2)."""
+    seg = np.asarray(seg, dtype=float)
+    d = seg[..., 1, :] - seg[..., 0, :]
+    normal = np.stack([-d[..., 1], d[..., 0]], axis=-1)
+    degenerate_box = np.concatenate([seg, seg], axis=-2)  # a zero-width box along the segment
+    # SAT with the segment as a degenerate box: add its own normal as an axis
+    axes = np.concatenate([_axes(corners), (normal / np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True),
+                                                                 1e-12))[..., None, :]], axis=-2)
+    pa = np.einsum("...kd,...cd->...kc", axes, degenerate_box)
+    pb = np.einsum("...kd,...cd->...kc", axes, corners)
+    separated = (pa.max(-1) < pb.min(-1)) | (pb.max(-1) < pa.min(-1))
+    return ~separated.any(-1)
+
+
+# ---------------------------------------------------------------- polylines
+def arc_length(line: np.ndarray) -> np.ndarray:
+    """Cumulative arc length (N,) of a polyline (N, 2), starting at 0."""
+    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def headings(line: np.ndarray) -> np.ndarray:
+    """Heading (N,) at each vertex of a polyline (N, 2): of the segment leaving it (the last repeats)."""
+    d = np.diff(line, axis=0)
+    h = np.arctan2(d[:, 1], d[:, 0])
+    return np.concatenate([h, h[-1:]]) if len(h) else np.zeros(len(line))
+
+
+def resample(line: np.ndarray, step: float) -> np.ndarray:
+    """Resample a polyline at a fixed arc-length step (keeps both ends)."""
+    s = arc_length(line)
+    if s[-1] <= 0:
+        return line[:1].copy()
+    n = max(int(math.ceil(s[-1] / step)), 1)
+    t = np.linspace(0.0, s[-1], n + 1)
+    return np.stack([np.interp(t, s, line[:, 0]), np.interp(t, s, line[:, 1])], axis=1)
+
+
+def interpolate_along(line: np.ndarray, s_line: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Poses (..., 3) at arc lengths s on a polyline with cumulative lengths s_line; clamps beyond the ends."""
+    s = np.clip(s, s_line[0], s_line[-1])
+    x = np.interp(s, s_line, line[:, 0])
+    y = np.interp(s, s_line, line[:, 1])
+    idx = np.clip(np.searchsorted(s_line, s, side="right") - 1, 0, len(line) - 2)
+    d = line[idx + 1] - line[idx]
+    return np.stack([x, y, np.arctan2(d[..., 1], d[..., 0])], axis=-1)
+
+
+def project_to_polyline(points: np.ndarray, line: np.ndarray, s_line: np.ndarray | None = None):
+    """Project points (M, 2) onto a polyline (N, 2). Returns (s, lateral): arc length and signed offset (left +)."""
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    if s_line is None:
+        s_line = arc_length(line)
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    ab2 = np.maximum(np.einsum("nd,nd->n", ab, ab), 1e-12)
+    ap = pts[:, None, :] - a[None]
+    t = np.clip(np.einsum("mnd,nd->mn", ap, ab) / ab2, 0.0, 1.0)
+    closest = a[None] + t[..., None] * ab[None]
+    dist = np.linalg.norm(pts[:, None, :] - closest, axis=-1)
+    k = dist.argmin(axis=1)
+    rows = np.arange(len(pts))
+    s = s_line[k] + t[rows, k] * np.sqrt(ab2[k])
+    cross = ab[k, 0] * ap[rows, k, 1] - ab[k, 1] * ap[rows, k, 0]
+    lateral = np.sign(cross) * dist[rows, k]
+    return s, lateral
+
+
+def segments_intersect(p1, p2, q1, q2) -> bool:
+    """Whether segment p1-p2 crosses or touches segment q1-q2 (2-D points)."""
+    def orient(a, b, c) -> float:
+        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+
+    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
+    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
+    return (d1 * d2 <= 0) and (d3 * d4 <= 0) and not (d1 == d2 == 0 and d3 == d4 == 0)
+
+
+# ---------------------------------------------------------------- the drivable area
+def offroad_distance(corners: np.ndarray, drivable) -> np.ndarray:
+    """Largest distance (m) by which any corner of each box (..., 4, 2) lies outside the drivable geometry."""
+    corners = np.asarray(corners, dtype=float)
+    pts = shapely.points(corners.reshape(-1, 2))
+    d = shapely.distance(drivable, pts).reshape(corners.shape[:-1])
+    return d.max(axis=-1)
+
+
+def is_offroad(corners: np.ndarray, drivable) -> np.ndarray:
+    """The off-road rule: some corner lies more than OFFROAD_TOLERANCE outside the drivable area."""
+    return offroad_distance(corners, drivable) > OFFROAD_TOLERANCE

@@ -1,0 +1,102 @@
+"""The catalogue of networks: bundled ones under sumo_nets/ and a user's own .sumocfg."""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from agent.config_files import ConfigError, load_yaml
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+AUTO_ROUTE = "auto"
+
+
+def nets_dir() -> Path:
+    """Where bundled networks live (SUMO_DRIVE_NETS overrides the repository's sumo_nets/)."""
+    return Path(os.environ.get("SUMO_DRIVE_NETS", REPO_ROOT / "sumo_nets"))
+
+
+@dataclass(frozen=True)
+class EgoRoute:
+    """A named route the ego drives: edges in order, and when it enters the simulation."""
+
+    name: str
+    edges: tuple[str, ...]
+    depart: float
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Network:
+    """A SUMO scenario the agent can drive: its .sumocfg and named ego routes (none for a user's own scenario)."""
+
+    name: str
+    sumocfg: Path
+    description: str = ""
+    routes: dict[str, EgoRoute] = field(default_factory=dict)
+
+
+def _parse_routes(path: Path) -> tuple[str, dict[str, EgoRoute]]:
+    data = load_yaml(path)
+    if not isinstance(data, dict) or not isinstance(data.get("routes"), dict) or not data["routes"]:
+        raise ConfigError(f"{path}: needs a non-empty 'routes:' mapping")
+    routes = {}
+    for name, spec in data["routes"].items():
+        if not isinstance(spec, dict) or not isinstance(spec.get("edges"), list) or not spec["edges"]:
+            raise ConfigError(f"{path}: route '{name}' needs a non-empty 'edges' list")
+        try:
+            depart = float(spec.get("depart", 0.0))
+        except (TypeError, ValueError):
+            raise ConfigError(f"{path}: route '{name}' has a non-numeric depart '{spec.get('depart')}'") from None
+        if depart < 0:
+            raise ConfigError(f"{path}: route '{name}' has a negative depart {depart}")
+        routes[str(name)] = EgoRoute(str(name), tuple(str(e) for e in spec["edges"]), depart,
+                                     str(spec.get("description", "")))
+    return str(data.get("description", "")), routes
+
+
+def load_bundled(folder: Path) -> Network:
+    """A bundled network folder: <name>.sumocfg plus routes.yaml."""
+    cfg = folder / f"{folder.name}.sumocfg"
+    if not cfg.is_file():
+        raise ConfigError(f"{cfg}: file not found")
+    description, routes = _parse_routes(folder / "routes.yaml")
+    return Network(folder.name, cfg, description, routes)
+
+
+def bundled_networks() -> dict[str, Network]:
+    """All bundled networks by name, sorted."""
+    root = nets_dir()
+    folders = sorted(p for p in root.iterdir() if (p / "routes.yaml").is_file()) if root.is_dir() else []
+    return {p.name: load_bundled(p) for p in folders}
+
+
+def resolve_network(spec: str) -> Network:
+    """A bundled network by name, or a path to any .sumocfg (routes picked with --route auto)."""
+    if spec.endswith(".sumocfg") or os.sep in spec:
+        path = Path(spec)
+        if not path.is_file():
+            raise ConfigError(f"{spec}: file not found")
+        if path.suffix != ".sumocfg":
+            raise ConfigError(f"{spec}: expected a .sumocfg file")
+        routes_yaml = path.parent / "routes.yaml"
+        if routes_yaml.is_file():
+            description, routes = _parse_routes(routes_yaml)
+            return Network(path.stem, path, description, routes)
+        return Network(path.stem, path, f"user scenario {path}")
+    nets = bundled_networks()
+    if spec not in nets:
+        raise ConfigError(f"unknown network '{spec}' (bundled: {', '.join(nets) or 'none'}; or give a .sumocfg path)")
+    return nets[spec]
+
+
+def resolve_route(network: Network, name: str | None) -> EgoRoute | None:
+    """The named route; None means 'auto' (chosen from the scenario's demand once the simulation runs)."""
+    if name in (None, ""):
+        return next(iter(network.routes.values())) if network.routes else None
+    if name == AUTO_ROUTE:
+        return None
+    if name not in network.routes:
+        known = ", ".join(network.routes) or "none; use --route auto"
+        raise ConfigError(f"unknown route '{name}' for network '{network.name}' (routes: {known})")
+    return network.routes[name]

@@ -1,0 +1,311 @@
+"""The simulator adapter: the only module that talks to SUMO (libsumo in-process, TraCI for the GUI).
+
+Everything leaving this module is in SI units and box-centre poses with math yaw; SUMO's degrees and front-bumper
+positions are converted here, through agent.geometry.
+"""
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from agent import geometry
+from agent.roadmap import Lane, RoadMap
+
+STEP_LENGTH = 0.1  # s
+EGO_ID = "ego"
+EGO_TYPE = "ego_type"
+EGO_ROUTE = "ego_route"
+CONTEXT_RADIUS = 60.0  # m around the ego in which neighbours are read every step
+
+# Options that keep SUMO from hiding what the monitors measure (see the project's SUMO notes).
+MEASUREMENT_OPTIONS = (
+    "--collision.action", "warn",
+    "--collision.check-junctions", "true",
+    "--collision.mingap-factor", "0",
+    "--time-to-teleport", "-1",
+)
+
+
+class SimulationError(RuntimeError):
+    """SUMO refused to start or failed during an episode."""
+
+
+def _backend(gui: bool):
+    if gui:
+        import traci as backend  # the GUI needs the TraCI client and a sumo-gui binary
+    else:
+        import libsumo as backend
+    return backend
+
+
+def _sumo_binary(gui: bool) -> str:
+    if not gui:
+        return "sumo"
+    try:
+        import sumo  # eclipse-sumo, the optional extra
+    except ImportError as exc:
+        raise SimulationError("--gui needs the optional 'sumo' extra: pip install 'sumo-drive[sumo]'") from exc
+    path = Path(sumo.SUMO_HOME) / "bin" / "sumo-gui"
+    if not path.exists() and shutil.which("sumo-gui") is None:
+        raise SimulationError(f"sumo-gui not found at {path}")
+    return str(path)
+
+
+def signal_state(char: str) -> str:
+    """One SUMO link-state character -> 'red', 'yellow', 'green' or 'off'."""
+    if char in "rRu":
+        return "red"
+    if char in "yY":
+        return "yellow"
+    if char in "gGs":
+        return "green"
+    return "off"
+
+
+@dataclass(frozen=True, slots=True)
+class RawNeighbor:
+    """A road user as read from SUMO, already in SI units and box-centre pose (world frame)."""
+
+    id: str
+    kind: str  # 'vehicle' or 'person'
+    vclass: str
+    x: float
+    y: float
+    yaw: float
+    speed: float
+    accel: float
+    length: float
+    width: float
+
+
+@dataclass(frozen=True, slots=True)
+class EgoReading:
+    """The ego as SUMO sees it after a step (box-centre pose)."""
+
+    x: float
+    y: float
+    yaw: float
+    speed: float  # SUMO's reported speed (clamped for moveToXY vehicles)
+    lane_id: str
+    lane_pos: float
+    road_id: str
+    length: float
+    width: float
+
+
+class Simulation:
+    """One running SUMO simulation (libsumo allows one per process)."""
+
+    def __init__(self, sumocfg: str | Path, seed: int, gui: bool = False, extra_args: tuple[str, ...] = ()):
+        self._sim = _backend(gui)
+        self._tc = self._sim.constants
+        args = [_sumo_binary(gui), "-c", str(sumocfg), "--step-length", str(STEP_LENGTH), "--seed", str(int(seed)),
+                *MEASUREMENT_OPTIONS, "--no-step-log", "true", "--no-warnings", "true",
+                "--duration-log.disable", "true", *extra_args]
+        if gui:
+            args += ["--start", "--quit-on-end"]
+        try:
+            self._sim.start(args)
+        except Exception as exc:  # libsumo raises its own TraCIException / FatalTraCIError
+            raise SimulationError(f"SUMO could not start {sumocfg}: {exc}") from exc
+        self._subscribed = False
+        self._type_sizes: dict[str, tuple[float, float]] = {}
+        self.roadmap = self._read_roadmap()
+
+    # ------------------------------------------------------------ lifecycle
+    def close(self) -> None:
+        try:
+            if self._subscribed:
+                self.unsubscribe_ego()
+            self._sim.close()
+        except Exception:
+            pass  # closing a simulation that already failed must not raise
+
+    def __enter__(self) -> "Simulation":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def step(self) -> None:
+        try:
+            self._sim.simulationStep()
+        except Exception as exc:
+            raise SimulationError(f"simulation step failed at t={self.time:.1f}s: {exc}") from exc
+
+    @property
+    def time(self) -> float:
+        return float(self._sim.simulation.getTime())
+
+    # ------------------------------------------------------------ static network
+    def _read_roadmap(self) -> RoadMap:
+        lane_api = self._sim.lane
+        lanes: dict[str, Lane] = {}
+        for lane_id in lane_api.getIDList():
+            edge_id = lane_api.getEdgeID(lane_id)
+            allowed = lane_api.getAllowed(lane_id)
+            disallowed = lane_api.getDisallowed(lane_id)
+            drivable = ("passenger" in allowed) if allowed else ("passenger" not in disallowed)
+            links = lane_api.getLinks(lane_id)
+            # a normal lane's link leads through its internal (via) lane when there is one
+            successors = tuple((lk[4] if lk[4] else lk[0]) for lk in links)
+            lanes[lane_id] = Lane(
+                id=lane_id, edge_id=edge_id, index=int(lane_id.rsplit("_", 1)[-1]) if "_" in lane_id else 0,
+                shape=np.asarray(lane_api.getShape(lane_id), dtype=float), width=float(lane_api.getWidth(lane_id)),
+                speed_limit=float(lane_api.getMaxSpeed(lane_id)), internal=edge_id.startswith(":"),
+                drivable=drivable, successors=successors)
+        junctions = [np.asarray(self._sim.junction.getShape(j), dtype=float)
+                     for j in self._sim.junction.getIDList() if not j.startswith(":")]
+        controlled: dict[tuple[str, str], tuple[str, int]] = {}
+        for tls in self._sim.trafficlight.getIDList():
+            for index, group in enumerate(self._sim.trafficlight.getControlledLinks(tls)):
+                for incoming, outgoing, _via in group:
+                    controlled[(incoming, outgoing)] = (tls, index)
+        return RoadMap(lanes, junctions, controlled)
+
+    def edge_length(self, edge_id: str) -> float:
+        return float(self._sim.lane.getLength(f"{edge_id}_0"))
+
+    def edge_ids(self) -> list[str]:
+        return [e for e in self._sim.edge.getIDList() if not e.startswith(":")]
+
+    def demand_routes(self) -> list[list[str]]:
+        """Edge lists of the routes SUMO knows (from the scenario's demand), longest first."""
+        routes = [list(self._sim.route.getEdges(r)) for r in self._sim.route.getIDList()]
+        return sorted(routes, key=lambda r: -sum(self.edge_length(e) for e in r))
+
+    def find_route(self, from_edge: str, to_edge: str) -> list[str]:
+        """Fastest passenger route between two edges ([] when there is none)."""
+        try:
+            return list(self._sim.simulation.findRoute(from_edge, to_edge, vType="DEFAULT_VEHTYPE").edges)
+        except Exception:
+            return []
+
+    # ------------------------------------------------------------ the ego
+    def add_ego(self, edges: list[str], depart: float) -> None:
+        """Queue the ego on a route; SUMO drives it (the expert) until take_over()."""
+        sim = self._sim
+        try:
+            sim.route.add(EGO_ROUTE, edges)
+            sim.vehicletype.copy("DEFAULT_VEHTYPE", EGO_TYPE)
+            sim.vehicletype.setSpeedDeviation(EGO_TYPE, 0.0)  # before any speed-factor change (SUMO hangs otherwise)
+            sim.vehicletype.setColor(EGO_TYPE, (255, 40, 40, 255))
+            sim.vehicle.add(EGO_ID, EGO_ROUTE, typeID=EGO_TYPE, depart=f"{depart:.1f}", departLane="best",
+                            departSpeed="max")
+        except Exception as exc:
+            raise SimulationError(f"could not add the ego on route {edges}: {exc}") from exc
+
+    def ego_present(self) -> bool:
+        return EGO_ID in self._sim.vehicle.getIDList()
+
+    def take_over(self) -> None:
+        """Hand the ego from SUMO's driver to the planner: no SUMO speed or lane-change logic, true speeds shown."""
+        v = self._sim.vehicle
+        v.setSpeedMode(EGO_ID, 0)
+        v.setLaneChangeMode(EGO_ID, 0)
+        v.setSpeedFactor(EGO_ID, 2.0)
+        v.setMaxSpeed(EGO_ID, 70.0)
+
+    def move_ego(self, x: float, y: float, yaw: float, length: float) -> None:
+        """Place the ego's box centre at (x, y) with heading yaw for the next step (moveToXY, keepRoute=2)."""
+        fx, fy = geometry.center_to_front_bumper(x, y, yaw, length)
+        self._sim.vehicle.moveToXY(EGO_ID, "", -1, fx, fy, geometry.yaw_to_sumo_angle(yaw), 2)
+
+    def read_ego(self) -> EgoReading:
+        v = self._sim.vehicle
+        fx, fy = v.getPosition(EGO_ID)
+        yaw = geometry.sumo_angle_to_yaw(v.getAngle(EGO_ID))
+        length = float(v.getLength(EGO_ID))
+        cx, cy = geometry.front_bumper_to_center(fx, fy, yaw, length)
+        return EgoReading(x=cx, y=cy, yaw=yaw, speed=float(v.getSpeed(EGO_ID)), lane_id=v.getLaneID(EGO_ID),
+                          lane_pos=float(v.getLanePosition(EGO_ID)), road_id=v.getRoadID(EGO_ID), length=length,
+                          width=float(v.getWidth(EGO_ID)))
+
+    def ego_route(self) -> tuple[str, ...]:
+        return tuple(self._sim.vehicle.getRoute(EGO_ID))
+
+    def set_ego_route(self, edges: list[str]) -> None:
+        """Keep SUMO's route equal to the planner's so getNextTLS keeps seeing the route's signals."""
+        try:
+            self._sim.vehicle.setRoute(EGO_ID, edges)
+        except Exception:
+            pass  # SUMO refuses while the ego is mapped onto a foe lane inside a junction; retried next step
+
+    def next_signal(self) -> tuple[str, int, float, str] | None:
+        """(tls id, link index, distance from the front bumper to the stop line, state) of the next signal."""
+        tls = self._sim.vehicle.getNextTLS(EGO_ID)
+        if not tls:
+            return None
+        tls_id, index, dist, char = tls[0]
+        return tls_id, int(index), float(dist), signal_state(char)
+
+    def signal_states(self, tls_ids) -> dict[str, str]:
+        """Raw state strings (one char per link) of the given signals."""
+        get = self._sim.trafficlight.getRedYellowGreenState
+        return {t: get(t) for t in tls_ids}
+
+    def all_signal_states(self) -> dict[str, str]:
+        return self.signal_states(self._sim.trafficlight.getIDList())
+
+    # ------------------------------------------------------------ neighbours
+    def subscribe_ego(self, radius: float = CONTEXT_RADIUS) -> None:
+        tc = self._tc
+        v_vars = [tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_ACCELERATION, tc.VAR_LENGTH, tc.VAR_WIDTH,
+                  tc.VAR_VEHICLECLASS]
+        p_vars = [tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED]  # person size comes per type (see _person_size)
+        self._sim.vehicle.subscribeContext(EGO_ID, tc.CMD_GET_VEHICLE_VARIABLE, radius, v_vars)
+        self._sim.vehicle.subscribeContext(EGO_ID, tc.CMD_GET_PERSON_VARIABLE, radius, p_vars)
+        self._subscribed = True
+
+    def unsubscribe_ego(self) -> None:
+        tc = self._tc
+        for domain in (tc.CMD_GET_VEHICLE_VARIABLE, tc.CMD_GET_PERSON_VARIABLE):
+            try:
+                self._sim.vehicle.unsubscribeContext(EGO_ID, domain, CONTEXT_RADIUS)
+            except Exception:
+                pass
+        self._subscribed = False
+
+    def read_neighbors(self) -> list[RawNeighbor]:
+        """Vehicles and persons within the context radius (box-centre poses), sorted by id for determinism."""
+        tc = self._tc
+        results = self._sim.vehicle.getContextSubscriptionResults(EGO_ID) or {}
+        out = []
+        for obj_id in sorted(results):
+            r = results[obj_id]
+            if obj_id == EGO_ID or tc.VAR_POSITION not in r:
+                continue  # libsumo also files stray type entries in the person context results
+            yaw = geometry.sumo_angle_to_yaw(r[tc.VAR_ANGLE])
+            is_vehicle = tc.VAR_VEHICLECLASS in r
+            length, width = (float(r[tc.VAR_LENGTH]), float(r[tc.VAR_WIDTH])) if is_vehicle else \
+                self._person_size(obj_id)
+            fx, fy = r[tc.VAR_POSITION]
+            cx, cy = geometry.front_bumper_to_center(fx, fy, yaw, length)  # persons too: SUMO uses the front
+            out.append(RawNeighbor(
+                id=obj_id, kind="vehicle" if is_vehicle else "person",
+                vclass=r[tc.VAR_VEHICLECLASS] if is_vehicle else "pedestrian", x=cx, y=cy, yaw=yaw,
+                speed=float(r[tc.VAR_SPEED]), accel=float(r.get(tc.VAR_ACCELERATION, 0.0)) if is_vehicle else 0.0,
+                length=length, width=width))
+        return out
+
+    def _person_size(self, person_id: str) -> tuple[float, float]:
+        type_id = self._sim.person.getTypeID(person_id)
+        if type_id not in self._type_sizes:
+            vt = self._sim.vehicletype
+            self._type_sizes[type_id] = (float(vt.getLength(type_id)), float(vt.getWidth(type_id)))
+        return self._type_sizes[type_id]
+
+    def collisions_with_ego(self) -> tuple[tuple[str, str], ...]:
+        """(collider, victim) pairs involving the ego that SUMO reported in the last step."""
+        pairs = {(c.collider, c.victim) for c in self._sim.simulation.getCollisions()
+                 if EGO_ID in (c.collider, c.victim)}
+        return tuple(sorted(pairs))
+
+    def teleported_or_removed(self) -> bool:
+        """Whether SUMO teleported the ego or removed it (arrived, vaporised) in the last step."""
+        return (EGO_ID in self._sim.simulation.getStartingTeleportIDList()
+                or EGO_ID in self._sim.simulation.getArrivedIDList())
+
