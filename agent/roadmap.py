@@ -55,6 +55,7 @@ class RoadMap:
         self.signal_links: dict[str, list[tuple[str, str, int]]] = {}  # incoming lane -> (outgoing lane, tls, index)
         for (incoming, outgoing), (tls, index) in sorted(controlled_links.items()):
             self.signal_links.setdefault(incoming, []).append((outgoing, tls, index))
+        self._lane_s: dict[str, np.ndarray] = {}  # arc lengths, filled on first use
         self.edge_lanes: dict[str, list[str]] = {}
         for lane in sorted(lanes.values(), key=lambda ln: ln.index):
             self.edge_lanes.setdefault(lane.edge_id, []).append(lane.id)
@@ -91,7 +92,9 @@ class RoadMap:
     def lane_heading_at(self, lane_id: str, x: float, y: float) -> float:
         """Heading (rad) of a lane's centreline at the point nearest (x, y)."""
         shape = self.lanes[lane_id].shape
-        s_line = geometry.arc_length(shape)
+        s_line = self._lane_s.get(lane_id)
+        if s_line is None:
+            s_line = self._lane_s[lane_id] = geometry.arc_length(shape)
         s, _ = geometry.project_to_polyline(np.array([[x, y]]), shape, s_line)
         return float(geometry.interpolate_along(shape, s_line, s)[0, 2])
 
