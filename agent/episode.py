@@ -84,6 +84,10 @@ class Episode:
         self.config = config
         self.planner = planner
         self.log = log
+        self._monitors: list = []
+        self._events: list[Event] = []
+        self._latencies: list[float] = []
+        self._steps = 0
 
     def run(self) -> EpisodeResult:
         cfg = self.config
@@ -94,8 +98,10 @@ class Episode:
             return self._result("error", str(exc), {}, [], [], start_wall, 0)
         try:
             return self._drive(sim, start_wall)
-        except SimulationError as exc:
-            return self._result("error", str(exc), {}, [], [], start_wall, 0)
+        except Exception as exc:  # SUMO, a planner or a bug: this episode ends with what it measured so far
+            reason = str(exc) if isinstance(exc, SimulationError) else f"{type(exc).__name__}: {exc}"
+            metrics = summarize(self._monitors) if self._monitors else {}
+            return self._result("error", reason, metrics, self._events, self._latencies, start_wall, self._steps)
         finally:
             sim.close()
 
@@ -129,12 +135,11 @@ class Episode:
         if drives:
             sim.take_over()
         sim.subscribe_ego()
-        monitors = default_monitors(sim.roadmap)
+        monitors = self._monitors = default_monitors(sim.roadmap)
         follower = TrajectoryFollower()
         progress_start = tracker.progress
         expected_route = tuple(route.edges)
-        events: list[Event] = []
-        latencies: list[float] = []
+        events, latencies = self._events, self._latencies
         status, reason = "completed", f"drove {cfg.duration:.0f} s"
         next_plan_time = sim.time
         steps = 0
@@ -155,7 +160,7 @@ class Episode:
                 x, y, yaw = follower.pose_at(now + dt)
                 sim.move_ego(x, y, yaw, reading.length)
             sim.step()
-            steps += 1
+            steps = self._steps = steps + 1
             if not sim.ego_present() or sim.teleported_or_removed():
                 status, reason = "ego_lost", f"SUMO removed or teleported the ego at t={sim.time:.1f}s"
                 break

@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from xml.etree import ElementTree
 
 from agent.config_files import ConfigError, load_yaml
 
@@ -71,6 +72,21 @@ def bundled_networks() -> dict[str, Network]:
     return {p.name: load_bundled(p) for p in folders}
 
 
+def check_sumocfg(path: Path) -> None:
+    """A .sumocfg must be well-formed XML whose net-file exists (SUMO's own message would be a wall of text)."""
+    try:
+        root = ElementTree.parse(path).getroot()
+    except ElementTree.ParseError as exc:
+        raise ConfigError(f"{path}:{exc.position[0]}: malformed XML ({exc.msg if hasattr(exc, 'msg') else exc})") \
+            from None
+    net = root.find("./input/net-file")
+    if net is None or not net.get("value"):
+        raise ConfigError(f"{path}: no <input><net-file value=...> given")
+    for name in net.get("value").split(","):
+        if not (path.parent / name.strip()).is_file():
+            raise ConfigError(f"{path}: net-file '{name.strip()}' not found")
+
+
 def resolve_network(spec: str) -> Network:
     """A bundled network by name, or a path to any .sumocfg (routes picked with --route auto)."""
     if spec.endswith(".sumocfg") or os.sep in spec:
@@ -79,6 +95,7 @@ def resolve_network(spec: str) -> Network:
             raise ConfigError(f"{spec}: file not found")
         if path.suffix != ".sumocfg":
             raise ConfigError(f"{spec}: expected a .sumocfg file")
+        check_sumocfg(path)
         routes_yaml = path.parent / "routes.yaml"
         if routes_yaml.is_file():
             description, routes = _parse_routes(routes_yaml)

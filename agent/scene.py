@@ -94,7 +94,8 @@ class RouteTracker:
 
     def update(self, reading: EgoReading) -> None:
         """Every step: re-anchor on the ego's lane when it is a normal lane of the route; advance progress."""
-        on_route_edge = (not reading.lane_id.startswith(":")) and reading.road_id in self.route[self.index:]
+        on_route_edge = (reading.lane_id in self.roadmap.lanes and not reading.lane_id.startswith(":")
+                         and reading.road_id in self.route[self.index:])
         if on_route_edge:
             self.index = self.route.index(reading.road_id, self.index)
             self.anchor_lane = reading.lane_id

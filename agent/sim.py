@@ -26,6 +26,7 @@ MEASUREMENT_OPTIONS = (
     "--collision.check-junctions", "true",
     "--collision.mingap-factor", "0",
     "--time-to-teleport", "-1",
+    "--lanechange.duration", "3",  # lane changes take 3 s instead of one step (SUMO jumps sideways otherwise)
 )
 
 

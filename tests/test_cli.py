@@ -1,0 +1,57 @@
+"""Bad input never produces a traceback: one line naming the problem, exit status 2."""
+import pytest
+
+BAD_INPUT = [
+    (["run", "--net", "atlantis"], "unknown network 'atlantis'"),
+    (["run", "--net", "intersection", "--route", "nowhere"], "unknown route 'nowhere'"),
+    (["run", "--planner", "teleporter"], "unknown planner 'teleporter'"),
+    (["run", "--seed", "abc"], "--seed 'abc'"),
+    (["run", "--seed", "-3"], "--seed '-3'"),
+    (["run", "--duration", "-5"], "--duration must be a positive finite number"),
+    (["run", "--duration", "nan"], "--duration must be a positive finite number"),
+    (["run", "--replan-period", "soon"], "--replan-period 'soon' is not a number"),
+    (["run", "--net", "missing/dir/scenario.sumocfg"], "missing/dir/scenario.sumocfg: file not found"),
+    (["run", "--bogus"], "unrecognized arguments: --bogus"),
+]
+
+
+@pytest.mark.parametrize("args,message", BAD_INPUT, ids=[" ".join(a) for a, _ in BAD_INPUT])
+def test_bad_input_is_one_line_and_exit_2(cli, args, message):
+    result = cli(*args)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_malformed_routes_yaml_names_file_and_line(cli, tmp_path):
+    net = tmp_path / "broken"
+    net.mkdir()
+    (net / "broken.sumocfg").write_text("<configuration/>")
+    (net / "routes.yaml").write_text("routes:\n  a: {edges: [x, y]\n  b: [\n")
+    result = cli("run", "--net", "broken", env={"SUMO_DRIVE_NETS": str(tmp_path)})
+    assert result.returncode == 2
+    assert "routes.yaml:" in result.stderr and "invalid YAML" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_malformed_sumocfg_names_file_and_line(cli, tmp_path):
+    cfg = tmp_path / "bad.sumocfg"
+    cfg.write_text("<configuration>\n  <input>\n    <net-file value='x.net.xml'/>\n</configuration>\n")
+    result = cli("run", "--net", str(cfg), "--route", "auto")
+    assert result.returncode == 2
+    assert f"{cfg}:4" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_sumocfg_with_missing_net_file(cli, tmp_path):
+    cfg = tmp_path / "nonet.sumocfg"
+    cfg.write_text("<configuration><input><net-file value='absent.net.xml'/></input></configuration>\n")
+    result = cli("run", "--net", str(cfg), "--route", "auto")
+    assert result.returncode == 2 and "absent.net.xml" in result.stderr
+
+
+def test_nets_lists_every_bundled_network(cli):
+    result = cli("nets")
+    assert result.returncode == 0
+    for name in ("intersection", "arterial", "highway", "grid", "roundabout"):
+        assert name in result.stdout
