@@ -70,15 +70,13 @@ def ego_corners(frame: StepFrame) -> np.ndarray:
     return corners
 
 
-def _ego_id(frame: StepFrame, default: str) -> str:
-    return getattr(frame, "ego_id", None) or default
-
-
-def _not_ego(ids: tuple[str, ...], ego_id: str) -> np.ndarray | None:
-    """Indices of the neighbours that are not the ego itself, or None when the ego is not among them (usual case)."""
-    if ego_id not in ids:
-        return None
-    return np.array([i for i, oid in enumerate(ids) if oid != ego_id], dtype=int)
+def _near_neighbors(frame: StepFrame, extra_reach) -> np.ndarray:
+    """Indices of neighbours whose bounding circle comes within `extra_reach` (m, scalar or per neighbour) of the
+    ego's bounding circle: the cheap pre-filter before any box test."""
+    nb, e = frame.neighbors, frame.ego
+    dx, dy = nb.x - e.x, nb.y - e.y
+    reach = 0.5 * math.hypot(frame.ego_length, frame.ego_width) + 0.5 * np.hypot(nb.length, nb.width) + extra_reach
+    return np.flatnonzero(dx * dx + dy * dy <= reach * reach)
 
 
 def _orient(a, b, c) -> float:
@@ -100,7 +98,7 @@ class CollisionMonitor:
     by the other's id: `sumo_reported` in the event says whether SUMO listed the pair at first contact;
     `sumo_confirmed_collisions` counts our contacts SUMO listed at any step of the contact; pairs SUMO lists while our
     box test sees no contact count as `sumo_only_collisions` (once per spell) and give a 'sumo_only_collision' event,
-    never a collision. The ego's SUMO id comes from `frame.ego_id` if the frame has one, else `ego_id`.
+    never a collision. `ego_id` is the ego's SUMO id in those pairs.
     """
 
     name = "collision"
@@ -123,17 +121,7 @@ class CollisionMonitor:
         nb = frame.neighbors
         if len(nb) == 0:
             return {}
-        e = frame.ego
-        r_ego = 0.5 * math.hypot(frame.ego_length, frame.ego_width)
-        dx, dy = nb.x - e.x, nb.y - e.y
-        reach = r_ego + 0.5 * np.hypot(nb.length, nb.width)
-        near = dx * dx + dy * dy <= reach * reach
-        keep = _not_ego(nb.ids, _ego_id(frame, self.ego_id))
-        if keep is not None:
-            mask = np.zeros(len(nb), bool)
-            mask[keep] = True
-            near &= mask
-        cand = np.flatnonzero(near)
+        cand = _near_neighbors(frame, 0.0)
         if cand.size == 0:
             return {}
         corners = geometry.box_corners(nb.x[cand], nb.y[cand], nb.yaw[cand], nb.length[cand], nb.width[cand])
@@ -155,7 +143,7 @@ class CollisionMonitor:
         return "active_lateral", len(self.roadmap.normal_lanes_touching(ego_c)) > 1
 
     def update(self, frame: StepFrame) -> list[Event]:
-        ego_id = _ego_id(frame, self.ego_id)
+        ego_id = self.ego_id
         sumo_ids = set()
         for a, b in frame.sumo_collisions:
             if a == ego_id:
@@ -534,11 +522,10 @@ class TTCMonitor:
 
     name = "ttc"
 
-    def __init__(self, horizon: float = 3.0, step: float = 0.3, threshold: float = 0.95, ego_id: str = "ego"):
+    def __init__(self, horizon: float = 3.0, step: float = 0.3, threshold: float = 0.95):
         self.horizon = horizon
         self.step = step
         self.threshold = threshold
-        self.ego_id = ego_id
         n = int(math.floor(horizon / step + 1e-9))
         self.times = np.arange(0, n + 1) * step  # t = 0 (now) first
         self.min_ttc = math.inf
@@ -553,16 +540,7 @@ class TTCMonitor:
         if v < STOPPED_SPEED or len(nb) == 0:
             return math.inf, None
         e = frame.ego
-        dx, dy = nb.x - e.x, nb.y - e.y
-        r_ego = 0.5 * math.hypot(frame.ego_length, frame.ego_width)
-        reach = (v + np.abs(nb.speed)) * self.horizon + r_ego + 0.5 * np.hypot(nb.length, nb.width)
-        near = dx * dx + dy * dy <= reach * reach
-        keep = _not_ego(nb.ids, _ego_id(frame, self.ego_id))
-        if keep is not None:
-            mask = np.zeros(len(nb), bool)
-            mask[keep] = True
-            near &= mask
-        cand = np.flatnonzero(near)
+        cand = _near_neighbors(frame, (v + np.abs(nb.speed)) * self.horizon)
         if cand.size == 0:
             return math.inf, None
         t = self.times
@@ -570,9 +548,9 @@ class TTCMonitor:
         nyaw, nsp = nb.yaw[cand], np.asarray(nb.speed[cand], float)
         nlen, nwid = nb.length[cand], nb.width[cand]
         rel_vx, rel_vy = nsp * np.cos(nyaw) - v * c, nsp * np.sin(nyaw) - v * s  # (K,)
-        rx = dx[cand][None] + rel_vx[None] * t[:, None]  # (T, K) centre offsets over time
-        ry = dy[cand][None] + rel_vy[None] * t[:, None]
-        r_sum = r_ego + 0.5 * np.hypot(nlen, nwid)
+        rx = (nb.x[cand] - e.x)[None] + rel_vx[None] * t[:, None]  # (T, K) centre offsets over time
+        ry = (nb.y[cand] - e.y)[None] + rel_vy[None] * t[:, None]
+        r_sum = 0.5 * math.hypot(frame.ego_length, frame.ego_width) + 0.5 * np.hypot(nlen, nwid)
         close = rx * rx + ry * ry <= (r_sum * r_sum)[None]  # boxes can only touch where the circles do
         ti, ki = np.nonzero(close)  # row-major: ascending time
         if ti.size == 0 or not (ti > 0).any():
@@ -591,7 +569,7 @@ class TTCMonitor:
         _, first = np.unique(ki[p], return_index=True)  # each neighbour's first contact (pairs in time order)
         p = p[first]
         k = ki[p]
-        ahead = (dx[cand][k] * c + dy[cand][k] * s) > 0.0
+        ahead = ((nb.x[cand][k] - e.x) * c + (nb.y[cand][k] - e.y) * s) > 0.0
         front_hit = geometry.segment_hits_box(geometry.bumper_lines(ego_c[p])[0], nb_c[p])
         ok = ahead | front_hit
         if not ok.any():
@@ -623,7 +601,7 @@ class TTCMonitor:
 def default_monitors(roadmap: RoadMap, ego_id: str = "ego") -> list[Monitor]:
     """The full monitor set of an episode, in a fixed order."""
     return [CollisionMonitor(roadmap, ego_id=ego_id), TrafficLightMonitor(), SpeedingMonitor(), OffRoadMonitor(roadmap),
-            WrongWayMonitor(roadmap), ProgressMonitor(), ComfortMonitor(), TTCMonitor(ego_id=ego_id)]
+            WrongWayMonitor(roadmap), ProgressMonitor(), ComfortMonitor(), TTCMonitor()]
 
 
 def _plain(v: Any) -> Any:

@@ -158,9 +158,11 @@ class SceneBuilder:
         paths = []
         sequence = tracker.lane_sequence(horizon)
         if sequence is not None:
-            paths.append(self._route_path(sequence, 0, origin, horizon, ego.length, signal_states))
+            paths.append(self._route_path(sequence, 0, origin, horizon, ego.length, signal_states,
+                                          tracker.approach_limit))
             for offset, seq in tracker.adjacent_sequences(ego.lane_id, horizon):
-                paths.append(self._route_path(seq, offset, origin, horizon, ego.length, signal_states))
+                paths.append(self._route_path(seq, offset, origin, horizon, ego.length, signal_states,
+                                              tracker.approach_limit))
         paths = [p for p in paths if p is not None]
         centerline = paths[0].points[: int(50 / PATH_SPACING) + 1] if paths else np.zeros((1, 2))
         return Scene(
@@ -197,8 +199,21 @@ class SceneBuilder:
                 accel=n.accel, length=n.length, width=n.width))
         return tuple(out)
 
+    def _effective_limits(self, seq: LaneSequence, approach_limit: float) -> np.ndarray:
+        """Speed limit per lane of a sequence; inside a junction the approach lane's limit still applies (as the
+        speeding monitor counts it), so a junction lane's own limit only ever lowers it."""
+        out, previous = [], approach_limit
+        for lane_id in seq.lane_ids:
+            lane = self.roadmap.lanes[lane_id]
+            if lane.internal:
+                out.append(min(lane.speed_limit, previous) if not math.isnan(previous) else lane.speed_limit)
+            else:
+                previous = lane.speed_limit
+                out.append(previous)
+        return np.array(out)
+
     def _route_path(self, seq: LaneSequence, offset: int, origin, horizon: float, ego_length: float,
-                    signal_states: dict[str, str]) -> RoutePath | None:
+                    signal_states: dict[str, str], approach_limit: float) -> RoutePath | None:
         s0, _ = geometry.project_to_polyline(np.array(origin[:2])[None], seq.points, seq.s)
         s0 = float(s0[0])
         end = min(s0 + horizon, float(seq.s[-1]))
@@ -209,6 +224,7 @@ class SceneBuilder:
         world = np.stack([np.interp(s_world, seq.s, seq.points[:, 0]), np.interp(s_world, seq.s, seq.points[:, 1])], 1)
         lane_k = np.clip(np.searchsorted(seq.lane_start_s, s_world, side="right") - 1, 0, len(seq.lane_ids) - 1)
         lanes = [self.roadmap.lanes[seq.lane_ids[k]] for k in lane_k]
+        limits = self._effective_limits(seq, approach_limit)[lane_k]
         stop_lines = []
         for s_line, tls, index in self.roadmap.stop_lines_on(seq):
             rel = s_line - s0
@@ -217,7 +233,7 @@ class SceneBuilder:
         passed = {seq.lane_ids[k] for k in range(int(lane_k[0]))}
         return RoutePath(
             points=geometry.to_frame(world, origin), s=s_world - s0,
-            speed_limit=np.array([ln.speed_limit for ln in lanes]), width=np.array([ln.width for ln in lanes]),
+            speed_limit=limits, width=np.array([ln.width for ln in lanes]),
             lane_ids=tuple(lid for lid in seq.lane_ids if lid not in passed), lane_offset=offset,
             dead_end=seq.dead_end, stop_lines=tuple(stop_lines))
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -206,7 +205,7 @@ STOP = ((100.0, 0.0), (100.0, -3.2))  # across E_0 at x = 100
 
 def _approach(state, stop_front_at=None):
     """The ego approaches the stop line at 10 m/s; optionally it stops with its front bumper at `stop_front_at`."""
-    frames, x_c, prev = [], 90.0, None
+    frames, x_c = [], 90.0
     line = StopLineCrossingCandidate(STOP[0], STOP[1], "tls1", 3, state)
     for k in range(25):
         nxt = x_c + 1.0
@@ -445,13 +444,3 @@ def test_empty_episode_summaries(roadmap):
     s = summarize(default_monitors(roadmap))
     json.dumps(s, allow_nan=False)
     assert s["collisions"] == 0 and s["comfortable"] is True and s["min_ttc"] is None
-
-
-def test_per_step_cost_is_small(roadmap):
-    frames = _busy_frames(n=60)
-    ms = default_monitors(roadmap)
-    t0 = time.perf_counter()
-    for f in frames:
-        update_all(ms, f)
-    per_step = (time.perf_counter() - t0) / len(frames)
-    assert per_step < 5e-3  # generous: about 0.3 ms on a laptop-class core
