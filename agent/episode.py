@@ -7,7 +7,7 @@ import random
 import time as wallclock
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -18,7 +18,7 @@ from agent.networks import EgoRoute, Network
 from agent.planners.base import Planner
 from agent.scene import EgoTrack, RouteTracker, SceneBuilder, category_of
 from agent.sim import STEP_LENGTH, Simulation, SimulationError
-from agent.types import Event, Neighbors, Pose, StepFrame
+from agent.types import Event, Neighbors, Plan, Pose, Scene, StepFrame
 
 INSERT_TIMEOUT = 120.0  # s of sim time to wait for SUMO to insert the ego
 ROUTE_END_MARGIN = 10.0  # m before the end of the route at which the episode ends (the route is done)
@@ -50,10 +50,6 @@ class EpisodeResult:
     events: list[Event] = field(default_factory=list)
 
 
-def _round(values, ndigits: int = 3) -> list[float]:
-    return [round(float(v), ndigits) for v in values]
-
-
 def pick_auto_route(sim: Simulation, seed: int) -> EgoRoute:
     """A drivable ego route from the scenario's own demand, else a random valid route of useful length."""
     rng = random.Random(seed)
@@ -77,13 +73,23 @@ def pick_auto_route(sim: Simulation, seed: int) -> EgoRoute:
     return EgoRoute("auto", tuple(edges), sim.time + AUTO_DEPART_DELAY, "picked from the scenario's demand")
 
 
-class Episode:
-    """Runs one episode; `log` (a text file) receives one JSON line per step when given."""
+class EpisodeObserver(Protocol):
+    """Receives what happens in an episode (logs, dataset builders, renderers). Every method is optional."""
 
-    def __init__(self, config: EpisodeConfig, planner: Planner, log: TextIO | None = None):
+    def on_plan(self, scene: Scene, plan: Plan | None, origin: tuple[float, float, float]) -> None:
+        """At each planning instant (every replan period; for the expert too, with plan None)."""
+
+    def on_step(self, frame: StepFrame, events: list[Event]) -> None:
+        """After each simulation step."""
+
+
+class Episode:
+    """Runs one episode and tells its observers about every plan and step."""
+
+    def __init__(self, config: EpisodeConfig, planner: Planner, observers: tuple[EpisodeObserver, ...] = ()):
         self.config = config
         self.planner = planner
-        self.log = log
+        self.observers = observers
         self._monitors: list = []
         self._events: list[Event] = []
         self._latencies: list[float] = []
@@ -146,16 +152,19 @@ class Episode:
         for _ in range(int(round(cfg.duration / dt))):
             now = sim.time
             prev = track.last
-            plan_record = None
-            if drives and now >= next_plan_time - 1e-6:
+            if (drives or self.observers) and now >= next_plan_time - 1e-6:
                 scene = builder.build(now, reading, track, sim.read_neighbors(), tracker, sim.next_signal(),
                                       sim.all_signal_states())
-                t0 = wallclock.perf_counter()
-                plan = planner.plan(scene)
-                latencies.append(wallclock.perf_counter() - t0)
-                follower.set_plan(plan, (reading.x, reading.y, reading.yaw), now, track.speed(), track.yaw_rate())
+                origin = (reading.x, reading.y, reading.yaw)
+                plan = None
+                if drives:
+                    t0 = wallclock.perf_counter()
+                    plan = planner.plan(scene)
+                    latencies.append(wallclock.perf_counter() - t0)
+                    follower.set_plan(plan, origin, now, track.speed(), track.yaw_rate())
                 next_plan_time = now + cfg.replan_period
-                plan_record = (plan, (reading.x, reading.y, reading.yaw))
+                for obs in self.observers:
+                    obs.on_plan(scene, plan, origin)
             if drives:
                 x, y, yaw = follower.pose_at(now + dt)
                 sim.move_ego(x, y, yaw, reading.length)
@@ -178,8 +187,8 @@ class Episode:
             frame = self._frame(sim, builder, reading, reading_xyyaw, prev, speed, tracker, progress_start)
             step_events = [e for m in monitors for e in m.update(frame)]
             events += step_events
-            if self.log is not None:
-                self._log_step(frame, step_events, plan_record)
+            for obs in self.observers:
+                obs.on_step(frame, step_events)
             if tracker.remaining() < ROUTE_END_MARGIN:
                 status, reason = "route_complete", f"reached the end of route '{route.name}'"
                 break
@@ -215,18 +224,6 @@ class Episode:
             speed_limit=tracker.approach_limit, route_progress=tracker.progress - progress_start, neighbors=nb,
             stop_lines=builder.stop_line_candidates(reading, tracker, sim.signal_states),
             sumo_collisions=sim.collisions_with_ego())
-
-    def _log_step(self, frame: StepFrame, events: list[Event], plan_record) -> None:
-        row: dict[str, Any] = {"t": round(frame.time, 2), "ego": _round((frame.ego.x, frame.ego.y, frame.ego.yaw)),
-                               "v": round(frame.ego_speed, 3), "progress": round(frame.route_progress, 2)}
-        if events:
-            row["events"] = [{"kind": e.kind, **e.details} for e in events]
-        if plan_record is not None:
-            plan, origin = plan_record
-            row["plan"] = [_round(p) for p in geometry.poses_from_frame(plan.poses, origin)]
-            row["chain"] = plan.chain
-            row["plan_meta"] = {k: v for k, v in plan.meta.items() if isinstance(v, (str, int, float, bool))}
-        self.log.write(json.dumps(row) + "\n")
 
     def _result(self, status: str, reason: str, metrics: dict, events: list[Event], latencies: list[float],
                 start_wall: float, steps: int) -> EpisodeResult:

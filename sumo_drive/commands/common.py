@@ -1,0 +1,46 @@
+"""Helpers shared by the sub-commands: one-line errors and argument types."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from agent.config_files import ConfigError
+
+EXIT_USAGE = 2
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reports a bad argument in one line and exits 2."""
+
+    def error(self, message: str) -> None:
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        sys.exit(EXIT_USAGE)
+
+
+def parse_seeds(text: str) -> list[int]:
+    """'3' -> [3]; '0-2' -> [0, 1, 2]; '0,4,7' -> [0, 4, 7]."""
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            if "-" in part.strip()[1:]:
+                lo, hi = part.split("-", 1)
+                seeds += list(range(int(lo), int(hi) + 1))
+            else:
+                seeds.append(int(part))
+    except ValueError:
+        raise ConfigError(f"--seed '{text}': expected an integer, a range like 0-2 or a list like 0,1,2") from None
+    if not seeds or any(s < 0 for s in seeds):
+        raise ConfigError(f"--seed '{text}': seeds must be non-negative integers")
+    return seeds
+
+
+def positive(name: str):
+    def check(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} '{text}' is not a number") from None
+        if not value > 0 or value != value or value == float("inf"):
+            raise argparse.ArgumentTypeError(f"{name} must be a positive finite number, got {text}")
+        return value
+    return check
