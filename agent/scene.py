@@ -16,6 +16,7 @@ from agent.types import (HISTORY_TIMES, AgentState, EgoState, Pose, RoutePath, S
 PATH_SPACING = 1.0  # m between RoutePath points
 DRIVABLE_RADIUS = 150.0  # m of drivable area around the ego given to planners
 NEIGHBOR_RADIUS = 60.0  # m
+DEFAULT_SPEED_LIMIT = 13.89  # m/s (50 km/h) where no lane limit is known yet
 
 _VCLASS_CATEGORY = {
     "truck": "truck", "trailer": "truck", "bus": "bus", "coach": "bus", "tram": "bus",
@@ -119,6 +120,10 @@ class RouteTracker:
     def _at_route_end(self, seq: LaneSequence) -> bool:
         return seq.dead_end or self.roadmap.lanes[seq.lane_ids[-1]].edge_id == self.route[-1]
 
+    def limit_or_default(self) -> float:
+        """The approach lane's limit, or DEFAULT_SPEED_LIMIT before the ego has been on a lane of the route."""
+        return DEFAULT_SPEED_LIMIT if math.isnan(self.approach_limit) else self.approach_limit
+
     def remaining(self) -> float:
         return max(self.total_length - self.progress, 0.0)
 
@@ -172,7 +177,7 @@ class SceneBuilder:
                          width=ego.width, history=track.history()),
             agents=self._agents(neighbors, origin),
             traffic_light=None if next_signal is None else TrafficLight(*next_signal),
-            speed_limit=tracker.approach_limit if not math.isnan(tracker.approach_limit) else 13.89,
+            speed_limit=tracker.limit_or_default(),
             lane_centerline=centerline,
             lane_boundaries=self._boundaries(paths),
             paths=tuple(paths),
@@ -182,7 +187,7 @@ class SceneBuilder:
 
     @staticmethod
     def path_horizon(tracker: RouteTracker) -> float:
-        limit = tracker.approach_limit if not math.isnan(tracker.approach_limit) else 13.89
+        limit = tracker.limit_or_default()
         return max(80.0, 9.0 * limit + 40.0)
 
     def _agents(self, neighbors: list[RawNeighbor], origin) -> tuple[AgentState, ...]:

@@ -1,0 +1,48 @@
+import numpy as np
+import shapely
+
+from agent.roadmap import Lane, RoadMap
+
+
+def lane(lane_id, edge, index, shape, speed=13.89, internal=False, successors=()):
+    return Lane(lane_id, edge, index, np.array(shape, float), 3.2, speed, internal, True, tuple(successors))
+
+
+def t_junction_map() -> RoadMap:
+    """a -> (junction) -> b straight, a -> (junction) -> c left; only a_0 -> b_0 is signalised; d is a dead end."""
+    lanes = [
+        lane("a_0", "a", 0, [(0, 0), (100, 0)], successors=[":j_0_0"]),
+        lane("a_1", "a", 1, [(0, 3.2), (100, 3.2)], successors=[":j_1_0"]),
+        lane(":j_0_0", ":j_0", 0, [(100, 0), (110, 0)], internal=True, speed=10.0, successors=["b_0"]),
+        lane(":j_1_0", ":j_1", 0, [(100, 3.2), (105, 8.0), (106, 20)], internal=True, successors=["c_0"]),
+        lane("b_0", "b", 0, [(110, 0), (300, 0)], speed=8.33),
+        lane("c_0", "c", 0, [(106, 20), (106, 200)]),
+    ]
+    return RoadMap({ln.id: ln for ln in lanes}, [np.array([(100, -2), (110, -2), (110, 10), (100, 10)])],
+                   {("a_0", "b_0"): ("tls", 4)})
+
+
+def test_lane_sequence_follows_the_route_through_the_junction():
+    rm = t_junction_map()
+    seq = rm.lane_sequence("a_0", ["a", "b"], 0, 250.0)
+    assert seq.lane_ids == ("a_0", ":j_0_0", "b_0") and not seq.dead_end
+    assert np.allclose(seq.lane_start_s, [0.0, 100.0, 110.0])
+    assert rm.stop_lines_on(seq) == [(100.0, "tls", 4)]
+
+
+def test_a_lane_that_cannot_continue_the_route_is_a_dead_end():
+    rm = t_junction_map()
+    seq = rm.lane_sequence("a_0", ["a", "c"], 0, 250.0)
+    assert seq.lane_ids == ("a_0",) and seq.dead_end
+    assert rm.next_lane_on_route("a_1", "c") == ":j_1_0"
+
+
+def test_drivable_area_and_lane_lookups():
+    rm = t_junction_map()
+    assert rm.drivable_area.contains(shapely.Point(105, 5))  # inside the junction
+    assert rm.normal_lanes_at(50, 0.5) == ["a_0"]
+    assert rm.normal_lanes_at(50, 30) == []
+    assert abs(rm.lane_heading_at("c_0", 106, 50) - np.pi / 2) < 1e-9
+    assert rm.signal_links["a_0"] == [("b_0", "tls", 4)]
+    a, b = rm.stop_line_segment("a_0")
+    assert np.allclose([a, b], [(100, 1.6), (100, -1.6)])
