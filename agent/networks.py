@@ -83,8 +83,33 @@ def check_sumocfg(path: Path) -> None:
     if net is None or not net.get("value"):
         raise ConfigError(f"{path}: no <input><net-file value=...> given")
     for name in net.get("value").split(","):
-        if not (path.parent / name.strip()).is_file():
+        net_path = path.parent / name.strip()
+        if not net_path.is_file():
             raise ConfigError(f"{path}: net-file '{name.strip()}' not found")
+        check_net_file(net_path)
+    routes = root.find("./input/route-files")
+    for name in (routes.get("value", "").split(",") if routes is not None else []):
+        if name.strip() and not (path.parent / name.strip()).is_file():
+            raise ConfigError(f"{path}: route-file '{name.strip()}' not found")
+
+
+def check_net_file(path: Path) -> None:
+    """A SUMO network must be well-formed XML with a <net> root and lanes: libsumo crashes the process otherwise."""
+    lanes = 0
+    try:
+        events = ElementTree.iterparse(path, events=("start",))
+        _, root = next(events)
+        if root.tag != "net":
+            raise ConfigError(f"{path}: not a SUMO network (root element <{root.tag}>, expected <net>)")
+        for _, element in events:
+            lanes += element.tag == "lane"
+            element.clear()
+    except ElementTree.ParseError as exc:
+        raise ConfigError(f"{path}:{exc.position[0]}: malformed XML") from None
+    except StopIteration:
+        raise ConfigError(f"{path}: empty file") from None
+    if lanes == 0:
+        raise ConfigError(f"{path}: the network has no lanes")
 
 
 def resolve_network(spec: str) -> Network:

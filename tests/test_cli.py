@@ -55,3 +55,14 @@ def test_nets_lists_every_bundled_network(cli):
     assert result.returncode == 0
     for name in ("intersection", "arterial", "highway", "grid", "roundabout"):
         assert name in result.stdout
+
+
+def test_a_network_file_that_is_not_a_network_is_refused_before_sumo_starts(cli, tmp_path):
+    cfg = tmp_path / "broken.sumocfg"
+    cfg.write_text("<configuration><input><net-file value='broken.net.xml'/></input></configuration>\n")
+    (tmp_path / "broken.net.xml").write_text("<net>no lanes here</net>\n")
+    result = cli("run", "--net", str(cfg), "--route", "auto")
+    assert result.returncode == 2 and "the network has no lanes" in result.stderr
+    (tmp_path / "broken.net.xml").write_text("<routes/>\n")
+    result = cli("run", "--net", str(cfg), "--route", "auto")
+    assert result.returncode == 2 and "not a SUMO network" in result.stderr

@@ -1,0 +1,110 @@
+"""Closed-loop overhead: steps/s of the full loop (rule planner, replanning every 0.5 s) vs bare libsumo stepping.
+
+Both run in this process, one after the other, on the same scenario and seed; the run is repeated and the median
+ratio reported. A cProfile pass then splits the loop's per-step cost into simulator, scene extraction, planner,
+follower and monitors.
+
+    python benchmarks/bench_loop.py [--net intersection] [--route north_straight] [--seconds 60] [--repeats 3]
+"""
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import statistics
+import time
+
+from agent.episode import Episode, EpisodeConfig
+from agent.networks import resolve_network, resolve_route
+from agent.planners import make_planner
+from agent.sim import STEP_LENGTH, Simulation
+
+# cProfile function names -> the part of the loop they belong to (cumulative time of the outermost match)
+PARTS = {
+    "simulator step": ("sim.py", "step"),
+    "simulator reads": ("sim.py", "read_neighbors"),
+    "scene extraction": ("scene.py", "build"),
+    "planner": ("rule.py", "plan"),
+    "follower": ("follower.py", "pose_at"),
+    "monitors": ("monitors.py", "update"),
+    "stop-line candidates": ("scene.py", "stop_line_candidates"),
+}
+
+
+def bare_steps_per_second(config: EpisodeConfig) -> float:
+    """libsumo stepping alone over the same stretch of the same scenario (SUMO drives the ego)."""
+    sim = Simulation(config.network.sumocfg, config.seed)
+    try:
+        sim.add_ego(list(config.route.edges), config.route.depart)
+        while not sim.ego_present():
+            sim.step()
+        for _ in range(int(round(config.warmup / STEP_LENGTH))):
+            sim.step()
+        n = int(round(config.duration / STEP_LENGTH))
+        t0 = time.perf_counter()
+        for _ in range(n):
+            sim.step()
+        return n / (time.perf_counter() - t0)
+    finally:
+        sim.close()
+
+
+def loop_steps_per_second(config: EpisodeConfig) -> tuple[float, Episode]:
+    """The full closed loop; the time of the driving steps only (start-up and warm-up excluded)."""
+    episode = Episode(config, make_planner("rule"))
+    t_drive = {}
+
+    class Clock:
+        def on_plan(self, scene, plan, origin):
+            t_drive.setdefault("start", time.perf_counter())
+
+        def on_step(self, frame, events):
+            t_drive["end"] = time.perf_counter()
+            t_drive["steps"] = t_drive.get("steps", 0) + 1
+
+    episode.observers = (Clock(),)
+    episode.run()
+    return t_drive["steps"] / (t_drive["end"] - t_drive["start"]), episode
+
+
+def profile_parts(config: EpisodeConfig) -> dict[str, float]:
+    """Seconds per step spent in each part of the loop (cumulative, from cProfile)."""
+    profiler = cProfile.Profile()
+    profiler.enable()
+    result = Episode(config, make_planner("rule")).run()
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats
+    steps = max(result.metrics.get("steps", 1), 1)
+    out = {}
+    for part, (file, func) in PARTS.items():
+        cum = sum(v[3] for (f, _, name), v in stats.items() if f.endswith(file) and name == func)
+        out[part] = cum / steps
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--net", default="intersection")
+    parser.add_argument("--route", default="north_straight")
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    net = resolve_network(args.net)
+    config = EpisodeConfig(net, resolve_route(net, args.route), seed=0, duration=args.seconds)
+    bare, loop = [], []
+    for _ in range(args.repeats):
+        bare.append(bare_steps_per_second(config))
+        loop.append(loop_steps_per_second(config)[0])
+    ratios = [lp / b for lp, b in zip(loop, bare)]
+    print(f"scenario: {args.net}/{args.route} seed 0, {args.seconds:g} s, {args.repeats} repeats")
+    print(f"bare libsumo stepping: {statistics.median(bare):8.0f} steps/s (median)")
+    print(f"closed loop (rule):    {statistics.median(loop):8.0f} steps/s (median)")
+    print(f"ratio loop / bare:     {statistics.median(ratios):8.3f} (median; runs: "
+          + ", ".join(f"{r:.3f}" for r in ratios) + ")")
+    print("per-step cost by part (cProfile, cumulative; profiling inflates Python-heavy parts):")
+    for part, sec in profile_parts(config).items():
+        print(f"  {part:22s} {1e3 * sec:7.3f} ms")
+
+
+if __name__ == "__main__":
+    main()
