@@ -176,7 +176,8 @@ class SceneBuilder:
             ego=EgoState(speed=track.speed(), accel=track.accel(), yaw_rate=track.yaw_rate(), length=ego.length,
                          width=ego.width, history=track.history()),
             agents=self._agents(neighbors, origin),
-            traffic_light=None if next_signal is None else TrafficLight(*next_signal),
+            traffic_light=None if next_signal is None else TrafficLight(
+                tls_id=next_signal[0], link_index=next_signal[1], distance=next_signal[2], state=next_signal[3]),
             speed_limit=tracker.limit_or_default(),
             lane_centerline=centerline,
             lane_boundaries=self._boundaries(paths),

@@ -24,6 +24,8 @@ def add_parser(sub) -> None:
     run.add_argument("--gui", action="store_true", help="watch in sumo-gui (needs the optional 'sumo' extra)")
     run.add_argument("--vs-expert", action="store_true",
                      help="also drive the SUMO expert on each seed and report progress relative to it")
+    run.add_argument("--render", type=Path, default=None,
+                     help="draw each episode into FILE.gif or FILE.mp4 while it drives (off by default)")
     run.add_argument("--quiet", action="store_true", help="print only the summary table")
 
 
@@ -49,6 +51,8 @@ def main(args) -> int:
     from agent.episode import Episode, EpisodeConfig, write_outputs
     from agent.episode_log import JsonlEpisodeLog
     from agent.planners import make_planner
+    from eval.net_geometry import net_file_of
+    from eval.run_log import episode_title
     from sumo_drive.summary import print_summary
 
     seeds = parse_seeds(args.seed)
@@ -57,6 +61,11 @@ def main(args) -> int:
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     pairs = _episodes(args)
+    if args.render is not None:
+        from eval.animate import ANIMATION_FORMATS, LiveRender, check_output
+        check_output(args.render)
+        if args.render.suffix.lower() not in ANIMATION_FORMATS:
+            raise ConfigError(f"--render {args.render}: expected {' or '.join(ANIMATION_FORMATS)}")
     rows = []
     for net, route in pairs:
         for seed in seeds:
@@ -71,12 +80,24 @@ def main(args) -> int:
                 print(f"driving {net.name} / {route.name if route else 'auto'} / seed {seed} with {args.planner} ...",
                       file=sys.stderr)
             log = open(out_dir / "log.jsonl", "w") if out_dir else None
+            live = None
+            if args.render is not None:
+                tag = f"{net.name}__{route.name if route else 'auto'}__s{seed}"
+                path = args.render if len(pairs) == 1 and len(seeds) == 1 else \
+                    args.render.with_name(f"{args.render.stem}__{tag}{args.render.suffix}")
+                title = episode_title(net.name, route.name if route else "auto", args.planner, seed)
+                live = LiveRender(path, net_file_of(net.sumocfg), title)
             try:
-                observers = (JsonlEpisodeLog(log),) if log else ()
+                observers = tuple(o for o in (JsonlEpisodeLog(log) if log else None, live) if o is not None)
                 result = Episode(config, make_planner(args.planner), observers).run()
             finally:
                 if log:
                     log.close()
+                if live:
+                    live.close()
+                    if not args.quiet:
+                        print(f"rendered {live.frames} frames into {live.path} "
+                              f"({1000 * live.seconds / max(live.frames, 1):.0f} ms per frame)", file=sys.stderr)
             if out_dir:
                 write_outputs(result, out_dir)
             expert = None
