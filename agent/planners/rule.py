@@ -29,6 +29,9 @@ import numpy as np
 import shapely
 
 from agent import geometry
+from agent.instruct.chain import chain_for_plan
+from agent.instruct.render import render_chain
+from agent.instruct.settings import PromptSettings, load_prompts
 from agent.planners import kinematics as kin
 from agent.types import PLAN_POSES, PLAN_STEP, Plan, RoutePath, Scene, StopLine
 
@@ -112,9 +115,9 @@ class RulePlannerConfig:
     comfort_yaw_rate: float = 0.95
     # --- lane changes
     dead_end_factor: float = 0.9  # score factor of proposals on a dead-end path while another path goes on
-    blocked_time: float = 3.0  # s held up (see the next lines) before other lanes are tried
+    blocked_time: float = 2.0  # s held up (see the next lines) before other lanes are tried
     slow_leader_fraction: float = 0.6  # a leader below this fraction of the limit holds the ego up...
-    slow_leader_gap: float = 40.0  # m: ...when it is at most this far ahead (and not queueing for a light)
+    slow_leader_gap: float = 50.0  # m: ...when it is at most this far ahead (and not queueing for a light)
     blocked_speed: float = 0.5  # m/s: ego and leader count as stopped below this
     blocked_signal_distance: float = 80.0  # m: a red/yellow line this far beyond the leader means a queue
     queue_gap: float = 12.0  # m: another stopped vehicle this close ahead of the leader means a queue
@@ -165,8 +168,9 @@ class RulePlanner:
     name = "rule"
     drives_ego = True
 
-    def __init__(self, config: RulePlannerConfig | None = None):
-        self.config = config or RulePlannerConfig()
+    def __init__(self, config: RulePlannerConfig | None = None, prompts: PromptSettings | None = None):
+        self.prompts = prompts if prompts is not None else load_prompts()  # the chain's words and rules
+        self.config = config or RulePlannerConfig(speed_limit_fraction=self.prompts.rules.speed_limit_fraction)
         self._stop_memory: dict[tuple[str, int], tuple[str, float]] = {}
         self._blocked_since: float | None = None
         self._lane_change_until = -math.inf
@@ -179,7 +183,7 @@ class RulePlanner:
     def plan(self, scene: Scene) -> Plan:
         cfg = self.config
         if scene.time < self._last_time:  # a new episode with the same planner: forget the old one
-            self.__init__(cfg)
+            self.__init__(cfg, self.prompts)
         self._last_time = scene.time
         self._stop_memory = {k: v for k, v in self._stop_memory.items() if scene.time - v[1] <= 2.0}
 
@@ -257,7 +261,8 @@ class RulePlanner:
         }
         for key in ("no_collision", "drivable_area", "red_light", "progress", "ttc", "speed_limit", "comfort"):
             meta[key] = float(scores[key][best])
-        return Plan(poses=np.asarray(poses, dtype=float), chain="", meta=meta)
+        poses = np.asarray(poses, dtype=float)
+        return Plan(poses=poses, chain=render_chain(chain_for_plan(scene, poses, self.prompts), self.prompts), meta=meta)
 
     # ================================================================ reference lines
     def _clean_limits(self, lim: np.ndarray, scene: Scene) -> np.ndarray:
@@ -619,17 +624,19 @@ class RulePlanner:
 
     def _update_blocked(self, scene, ref0: _Ref, pr: dict, length: float) -> bool:
         """Whether the ego is held up: a stopped vehicle that is not queueing is ahead (see _isolated_stops), or
-        it follows a vehicle that moves far below the limit (a bicycle, a crawling truck). Tracks since when."""
+        it follows a vehicle that moves far below the limit (a bicycle, a crawling truck) without a light ahead
+        that the planner stops for anyway. Tracks since when."""
         cfg = self.config
         blocked = False
         leader = self._leader(scene, ref0, pr, length)
         if leader is not None:
             lead, gap = leader
-            stopped_ahead = bool(gap < cfg.slow_leader_gap and pr["isolated"][lead] and not pr["vru"][lead])
             lead_speed = float(pr["vk"][lead, 0])
-            crawling = (gap < cfg.slow_leader_gap and cfg.blocked_speed <= lead_speed
-                        < cfg.slow_leader_fraction * scene.speed_limit and not self._queue_ahead(ref0, pr, lead))
-            blocked = bool(stopped_ahead or crawling)
+            if gap < cfg.slow_leader_gap:
+                stopped_ahead = bool(pr["isolated"][lead] and not pr["vru"][lead])
+                crawling = (cfg.blocked_speed <= lead_speed < cfg.slow_leader_fraction * scene.speed_limit
+                            and not self._queue_ahead(ref0, pr, lead))
+                blocked = stopped_ahead or crawling
         if blocked:
             if self._blocked_since is None:
                 self._blocked_since = scene.time
