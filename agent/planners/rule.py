@@ -262,7 +262,8 @@ class RulePlanner:
         for key in ("no_collision", "drivable_area", "red_light", "progress", "ttc", "speed_limit", "comfort"):
             meta[key] = float(scores[key][best])
         poses = np.asarray(poses, dtype=float)
-        return Plan(poses=poses, chain=render_chain(chain_for_plan(scene, poses, self.prompts), self.prompts), meta=meta)
+        chain = render_chain(chain_for_plan(scene, poses, self.prompts), self.prompts)
+        return Plan(poses=poses, chain=chain, meta=meta)
 
     # ================================================================ reference lines
     def _clean_limits(self, lim: np.ndarray, scene: Scene) -> np.ndarray:

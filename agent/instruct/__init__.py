@@ -1,0 +1,1 @@
+"""The InstructChain: prompt settings, Scene -> text, the chain labeller and the parser of model output."""

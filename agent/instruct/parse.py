@@ -1,0 +1,149 @@
+"""LLM text -> chain steps and 16 poses. Never raises on any text: the result says what was wrong.
+
+The trajectory is read from the text after the last `Trajectory:` marker, as [x, y, yaw] groups of plain decimal
+numbers (no `eval`); it is rejected for a missing marker, a wrong count, a non-number, NaN/inf, or a jump no car
+can make (rules.max_step metres or rules.max_yaw_step radians in one 0.5 s step). Chain lines are matched against
+the output templates and the vocabulary; a step that does not read back is None.
+"""
+from __future__ import annotations
+
+import math
+import re
+import string
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from agent.geometry import wrap_angle
+from agent.instruct.chain import Chain, CollisionNote
+from agent.instruct.settings import FINAL_ACTIONS, PromptSettings
+from agent.types import PLAN_POSES
+
+_NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+_NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
+_GROUP = re.compile(r"\[([^\[\]]*)\]")
+_INDEX = re.compile(r"[0-9]{1,6}")
+
+
+@dataclass(frozen=True)
+class ParseResult:
+    """ok: poses hold PLAN_POSES valid poses (ego frame); else `reason` says why and poses is None."""
+
+    ok: bool
+    reason: str
+    poses: np.ndarray | None
+    chain: Chain | None
+
+
+def parse_output(text: str, settings: PromptSettings) -> ParseResult:
+    """Read a response. `text` may be anything; a non-string is reported, not raised."""
+    if not isinstance(text, str):
+        return ParseResult(False, f"expected text, got {type(text).__name__}", None, None)
+    marker = settings.output["trajectory"]
+    cut = text.rfind(marker)
+    chain = parse_chain(text if cut < 0 else text[:cut], settings)
+    if cut < 0:
+        return ParseResult(False, f"no '{marker}' in the output", None, chain)
+    poses, reason = parse_trajectory(text[cut + len(marker):], settings)
+    return ParseResult(poses is not None, reason, poses, chain)
+
+
+def parse_trajectory(text: str, settings: PromptSettings) -> tuple[np.ndarray | None, str]:
+    """(poses, 'ok') or (None, reason) for the text after the marker."""
+    end = text.find("]]")
+    body = text[:end + 2] if end >= 0 else text
+    groups = _GROUP.findall(body)
+    if len(groups) != PLAN_POSES:
+        return None, f"expected {PLAN_POSES} poses, got {len(groups)}"
+    values = []
+    for k, group in enumerate(groups):
+        items = [item.strip() for item in group.split(",")]
+        if len(items) != 3:
+            return None, f"pose {k + 1} has {len(items)} values, expected 3 [x, y, yaw]"
+        for item in items:
+            if _NON_FINITE.fullmatch(item):
+                return None, f"NaN or infinite value in pose {k + 1}"
+            if not _NUMBER.fullmatch(item):
+                return None, f"non-number '{item[:20]}' in pose {k + 1}"
+        values.append([float(item) for item in items])
+    poses = np.array(values)
+    if not np.isfinite(poses).all():
+        return None, "NaN or infinite value (a number out of range)"
+    r = settings.rules
+    steps = np.linalg.norm(np.diff(np.vstack([[0.0, 0.0], poses[:, :2]]), axis=0), axis=1)
+    yaw_steps = np.abs(wrap_angle(np.diff(np.concatenate([[0.0], poses[:, 2]]))))
+    k = int(np.argmax(steps))
+    if steps[k] > r.max_step:
+        return None, f"jump of {steps[k]:.1f} m into pose {k + 1} (at most {r.max_step:g} m per step)"
+    k = int(np.argmax(yaw_steps))
+    if yaw_steps[k] > r.max_yaw_step:
+        return None, f"turn of {yaw_steps[k]:.2f} rad into pose {k + 1} (at most {r.max_yaw_step:g} rad per step)"
+    return poses, "ok"
+
+
+@lru_cache(maxsize=8)
+def _matchers(settings: PromptSettings) -> dict:
+    o, v = settings.output, settings.vocabulary
+    return {
+        "lines": {name: _template_regex(o[name]) for name in ("preliminary", "collisions", "light", "speed", "lane",
+                                                              "final")},
+        "object": _template_regex(o["collision_object"]),
+        "preliminary": _reverse(v["preliminary"]), "light": _reverse(v["light"]),
+        "speed": _reverse(v["speed_limit"]), "lane": _reverse(v["lane"]), "level": _reverse(v["level"]),
+        "category": _reverse(v["category"]), "final": {settings.final_phrase(a): a for a in FINAL_ACTIONS},
+    }
+
+
+def _reverse(mapping: dict[str, str]) -> dict[str, str]:
+    return {phrase: key for key, phrase in mapping.items()}
+
+
+def _template_regex(template: str) -> re.Pattern:
+    parts = []
+    for literal, name, _, _ in string.Formatter().parse(template.strip()):
+        parts.append(re.escape(literal))
+        if name is not None:
+            parts.append(f"(?P<{name}>.+?)")
+    return re.compile("".join(parts))
+
+
+def parse_chain(text: str, settings: PromptSettings) -> Chain | None:
+    """The steps found in the text before the trajectory; None when no step line is recognised."""
+    m = _matchers(settings)
+    found: dict[str, str] = {}
+    for line in text.splitlines():
+        line = line.strip()
+        for name, regex in m["lines"].items():
+            hit = regex.fullmatch(line)
+            if hit and name not in found:
+                found[name] = next(iter(hit.groupdict().values()))
+                break
+    if not found:
+        return None
+    return Chain(
+        preliminary=m["preliminary"].get(found.get("preliminary")),
+        collisions=_collisions(found["collisions"], settings, m) if "collisions" in found else None,
+        light=m["light"].get(found.get("light")), speed_limit=m["speed"].get(found.get("speed")),
+        lane=m["lane"].get(found.get("lane")), final=m["final"].get(found.get("final")))
+
+
+def _collisions(text: str, settings: PromptSettings, m: dict) -> tuple[CollisionNote, ...] | None:
+    o = settings.output
+    if text == o["no_collisions"].strip():
+        return ()
+    notes = []
+    for item in text.split(o["collision_separator"].strip() or o["collision_separator"]):
+        hit = m["object"].fullmatch(item.strip())
+        if hit is None:
+            return None
+        g = hit.groupdict()
+        category, level = m["category"].get(g["category"]), m["level"].get(g["level"])
+        if (category is None or level is None or g["where"] not in settings.vocabulary["where"]
+                or not _INDEX.fullmatch(g["index"]) or not _NUMBER.fullmatch(g["distance"])):
+            return None
+        distance = float(g["distance"])
+        if not math.isfinite(distance):
+            return None
+        notes.append(CollisionNote(int(g["index"]), category, g["where"], distance, level))
+    return tuple(notes)

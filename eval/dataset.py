@@ -1,0 +1,316 @@
+"""The instruction dataset: expert episodes -> Alpaca-style JSONL (instruction / input / output / meta).
+
+One episode per (network, seed); the seed picks the network's route round-robin. SUMO's driver keeps the ego
+(agent.planners.simple.ExpertPlanner); an observer keeps the Scene of every 0.5 s planning instant, and a frame
+becomes a sample when the 16 later instants of the same episode (its 8 s future) exist. Each episode's samples go
+to `episodes/NET__sSEED.jsonl` under the output folder as it finishes, so a rerun with the same settings resumes.
+Then: split by seed (seed % 10 == 8 validation, 9 test, else train), drop near-identical frames (identical after
+rounding every number to an integer) within a split, write `train.jsonl`, `validation.jsonl`, `test.jsonl` and
+`summary.json` (samples, tokens with the default tokenizer when installed, final-action balance, speed).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing
+import os
+import re
+import shutil
+import time
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from agent import geometry
+from agent.instruct.chain import Chain, label_chain
+from agent.instruct.objects import VRU, select_objects
+from agent.instruct.render import ALL_STEPS, render_input, render_output
+from agent.instruct.settings import FINAL_ACTIONS, PromptSettings, load_prompts
+from agent.networks import Network
+from agent.types import PLAN_POSES, PLAN_STEP, Plan, Scene
+
+SPLITS = ("train", "validation", "test")
+SHARD_DIR = "episodes"
+MANIFEST = "manifest.json"
+_NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
+
+
+def split_of(seed: int) -> str:
+    """Seeds ending in 8 are validation, in 9 test, the rest train: no frame of a test seed is ever trained on."""
+    return {8: "validation", 9: "test"}.get(seed % 10, "train")
+
+
+@dataclass(frozen=True)
+class SampleOptions:
+    """What a sample contains (the paper's ablations): chain on/off, which steps, previous plan, category fix."""
+
+    chain: bool = True
+    steps: tuple[int, ...] = ALL_STEPS
+    previous_plan: bool = False
+    category_correction: bool = True
+
+
+@dataclass(frozen=True)
+class DatasetJob:
+    networks: tuple[Network, ...]
+    seeds: tuple[int, ...]
+    out: Path
+    prompts: Path
+    options: SampleOptions = field(default_factory=SampleOptions)
+    duration: float = 30.0  # s of expert driving after the warm-up, per episode
+    warmup: float = 3.0
+    workers: int = 2
+
+    def fingerprint(self) -> str:
+        """What makes shards reusable: the prompts file's text, the options and the episode lengths."""
+        spec = {"prompts": self.prompts.read_text(encoding="utf-8"), "options": asdict(self.options),
+                "duration": self.duration, "warmup": self.warmup}
+        return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
+
+
+class SceneCollector:
+    """An episode observer that keeps every planning instant's Scene and ego world pose."""
+
+    def __init__(self) -> None:
+        self.scenes: list[Scene] = []
+
+    def on_plan(self, scene: Scene, plan: Plan | None, origin: tuple[float, float, float]) -> None:
+        self.scenes.append(scene)
+
+    def on_step(self, frame, events) -> None:
+        pass
+
+
+# ---------------------------------------------------------------- samples of one episode
+def _tick(t: float) -> int:
+    return int(round(t / PLAN_STEP))
+
+
+def expert_futures(scenes: list[Scene]) -> dict[int, np.ndarray]:
+    """For each scene index with 8 s of later instants: the ego's 16 future poses in that scene's ego frame."""
+    by_tick = {_tick(s.time): s for s in scenes}
+    out = {}
+    for i, scene in enumerate(scenes):
+        later = [by_tick.get(_tick(scene.time) + k) for k in range(1, PLAN_POSES + 1)]
+        if any(s is None for s in later):
+            continue
+        world = np.array([(s.ego_world.x, s.ego_world.y, s.ego_world.yaw) for s in later])
+        out[i] = geometry.poses_to_frame(world, (scene.ego_world.x, scene.ego_world.y, scene.ego_world.yaw))
+    return out
+
+
+def scenario_tags(scene: Scene, chain: Chain, objects) -> list[str]:
+    """Coarse tags for filtering and balance (never empty: 'cruise' when nothing else applies)."""
+    tags = []
+    if scene.ego.speed < 0.5:
+        tags.append("stopped")
+    if chain.light != "unknown":
+        tags.append(f"signal_{chain.light}")
+    if chain.preliminary != "straight":
+        tags.append("curve_ahead")
+    if "lane_change" in chain.final:
+        tags.append("lane_change")
+    if chain.speed_limit == "exceeded":
+        tags.append("speeding")
+    if chain.collisions:
+        tags.append("collision_" + ("critical" if any(n.level == "critical" for n in chain.collisions) else "caution"))
+    if any(o.category in VRU and np.hypot(o.agent.x, o.agent.y) < 20.0 for o in objects):
+        tags.append("vru_near")
+    if any(o.agent.x > 0 and abs(o.agent.y) < 2.0 and o.agent.x < 30.0 for o in objects):
+        tags.append("lead_vehicle")
+    return tags or ["cruise"]
+
+
+def dedupe_key(record: dict) -> str:
+    """Identical for frames that differ only below one unit in every number (a queue at a red light)."""
+    coarse = _NUMBER.sub(lambda m: str(round(float(m.group()))), record["input"] + "\n" + record["output"])
+    return hashlib.blake2b(coarse.encode(), digest_size=8).hexdigest()
+
+
+def episode_samples(scenes: list[Scene], settings: PromptSettings, options: SampleOptions, meta: dict) -> list[dict]:
+    """The samples of one episode's planning instants, in time order."""
+    futures = expert_futures(scenes)
+    instruction = settings.instruction()
+    index_of_tick = {_tick(s.time): i for i, s in enumerate(scenes)}
+    records = []
+    for i, future in futures.items():
+        scene = scenes[i]
+        previous = None
+        if options.previous_plan:
+            j = index_of_tick.get(_tick(scene.time) - 1)
+            if j is None or j not in futures:
+                continue
+            prev_world = geometry.poses_from_frame(futures[j], _origin(scenes[j]))  # its plan, t ... t + 7.5 s
+            previous = geometry.poses_to_frame(prev_world, _origin(scene))
+        objects = select_objects(scene, settings, options.category_correction)
+        chain = label_chain(scene, objects, future, settings)
+        record = {
+            "instruction": instruction,
+            "input": render_input(scene, objects, settings, previous),
+            "output": render_output(chain if options.chain else None, future, settings, options.steps),
+            "meta": {**meta, "time": round(scene.time, 2), "final_action": chain.final,
+                     "tags": scenario_tags(scene, chain, objects)},
+        }
+        records.append(record)
+    return records
+
+
+def _origin(scene: Scene) -> tuple[float, float, float]:
+    return scene.ego_world.x, scene.ego_world.y, scene.ego_world.yaw
+
+
+# ---------------------------------------------------------------- one episode in a worker process
+def route_for(network: Network, seed: int):
+    """The network's named routes in turn: seed k drives route k mod (number of routes)."""
+    routes = list(network.routes.values())
+    return routes[seed % len(routes)]
+
+
+def shard_path(out: Path, network: Network, seed: int) -> Path:
+    return out / SHARD_DIR / f"{network.name}__s{seed}.jsonl"
+
+
+def run_episode(task: tuple[DatasetJob, Network, int]) -> dict:
+    """Drive one expert episode and write its shard; returns what happened (counts, status)."""
+    from agent.episode import Episode, EpisodeConfig
+    from agent.planners.simple import ExpertPlanner
+
+    job, network, seed = task
+    cpu_start = time.process_time()
+    settings = load_prompts(job.prompts)
+    route = route_for(network, seed)
+    collector = SceneCollector()
+    config = EpisodeConfig(network=network, route=route, seed=seed, duration=job.duration, warmup=job.warmup)
+    episode = Episode(config, ExpertPlanner(), (collector,))
+    result = episode.run()
+    meta = {"network": network.name, "route": route.name, "seed": seed, "split": split_of(seed)}
+    records = episode_samples(collector.scenes, settings, job.options, meta)
+    path = shard_path(job.out, network, seed)
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        for record in records:
+            f.write(json.dumps({**record, "_key": dedupe_key(record)}) + "\n")
+        cpu = time.process_time() - cpu_start
+        f.write(json.dumps({"_episode": {"status": result.status, "reason": result.reason, "cpu_seconds": cpu}}) + "\n")
+    os.replace(tmp, path)
+    return {"network": network.name, "seed": seed, "samples": len(records), "status": result.status,
+            "reason": result.reason}
+
+
+# ---------------------------------------------------------------- the whole job
+def prepare_out(job: DatasetJob) -> list[tuple[Network, int]]:
+    """Create the output folder; keep shards made with the same fingerprint; the episodes still to drive."""
+    shards = job.out / SHARD_DIR
+    manifest = shards / MANIFEST
+    fingerprint = job.fingerprint()
+    if manifest.is_file() and json.loads(manifest.read_text()).get("fingerprint") != fingerprint:
+        shutil.rmtree(shards)  # made with other prompts or options: not reusable
+    shards.mkdir(parents=True, exist_ok=True)
+    manifest.write_text(json.dumps({"fingerprint": fingerprint}) + "\n")
+    return [(net, seed) for net in job.networks for seed in job.seeds if not shard_path(job.out, net, seed).is_file()]
+
+
+def drive_episodes(job: DatasetJob, todo: list[tuple[Network, int]], progress=None) -> list[dict]:
+    """Run the missing episodes on `job.workers` processes (libsumo: one simulation per process)."""
+    tasks = [(job, net, seed) for net, seed in todo]
+    results = []
+    if job.workers <= 1:
+        for task in tasks:
+            results.append(run_episode(task))
+            if progress:
+                progress(results[-1])
+        return results
+    with multiprocessing.get_context("spawn").Pool(job.workers, maxtasksperchild=50) as pool:
+        for res in pool.imap_unordered(run_episode, tasks):
+            results.append(res)
+            if progress:
+                progress(res)
+    return results
+
+
+def merge(job: DatasetJob) -> tuple[dict[str, list[dict]], dict]:
+    """Read every shard of the job, dedupe within each split; (records per split, episode statistics)."""
+    kept: dict[str, list[dict]] = {s: [] for s in SPLITS}
+    seen: dict[str, set[str]] = {s: set() for s in SPLITS}
+    stats: Counter = Counter()
+    for net in job.networks:
+        for seed in job.seeds:
+            path = shard_path(job.out, net, seed)
+            if not path.is_file():
+                stats["missing"] += 1
+                continue
+            for line in path.read_text(encoding="utf-8").splitlines():
+                row = json.loads(line)
+                if "_episode" in row:
+                    stats[f"episodes_{row['_episode']['status']}"] += 1
+                    stats["cpu_seconds"] += row["_episode"].get("cpu_seconds", 0.0)
+                    continue
+                stats["frames"] += 1
+                split, key = row["meta"]["split"], row.pop("_key")
+                if key in seen[split]:
+                    stats["duplicates"] += 1
+                    continue
+                seen[split].add(key)
+                kept[split].append(row)
+    return kept, dict(stats)
+
+
+def token_stats(records: list[dict], settings: PromptSettings) -> dict:
+    """Prompt + response tokens per sample with the default tokenizer (or why they were not counted)."""
+    from agent.instruct.tokenizer import count_tokens, load_default_tokenizer
+
+    tokenizer, why = load_default_tokenizer()
+    if tokenizer is None:
+        return {"tokenizer": None, "reason": why}
+    texts = [settings.prompt(r["instruction"], r["input"], r["output"]) for r in records]
+    counts = np.array(count_tokens(tokenizer, texts)) if texts else np.zeros(0)
+    if not len(counts):
+        return {"tokenizer": "SmolLM2-135M-Instruct", "samples": 0}
+    q = np.percentile(counts, [5, 25, 50, 75, 95]).round(1)
+    output_counts = np.array(count_tokens(tokenizer, [r["output"] for r in records]))
+    return {"tokenizer": "SmolLM2-135M-Instruct", "samples": int(len(counts)), "mean": round(float(counts.mean()), 1),
+            "p5": q[0], "p25": q[1], "median": q[2], "p75": q[3], "p95": q[4], "max": int(counts.max()),
+            "min": int(counts.min()), "output_median": float(np.median(output_counts)),
+            "instruction": count_tokens(tokenizer, [records[0]["instruction"]])[0]}
+
+
+def write_splits(job: DatasetJob, kept: dict[str, list[dict]]) -> None:
+    for split, records in kept.items():
+        tmp = job.out / f"{split}.jsonl.tmp"
+        with open(tmp, "w", encoding="utf-8") as f:
+            for record in records:
+                f.write(json.dumps(record) + "\n")
+        os.replace(tmp, job.out / f"{split}.jsonl")
+
+
+def summarize(job: DatasetJob, kept: dict[str, list[dict]], stats: dict, wall: float, driven: int) -> dict:
+    settings = load_prompts(job.prompts)
+    every = [r for split in SPLITS for r in kept[split]]
+    balance = Counter(r["meta"]["final_action"] for r in every)
+    total = len(every)
+    return {
+        "samples": {s: len(kept[s]) for s in SPLITS} | {"total": total},
+        "frames": stats.get("frames", 0), "duplicates_dropped": stats.get("duplicates", 0),
+        "episodes": {k.removeprefix("episodes_"): v for k, v in stats.items() if k.startswith("episodes_")},
+        "episodes_driven_now": driven, "wall_seconds": round(wall, 1),
+        "samples_per_second": round(total / wall, 1) if wall > 0 and driven else None,
+        "episode_cpu_seconds": round(stats.get("cpu_seconds", 0.0), 1),  # in the workers, whatever else runs
+        "final_action_balance": {a: balance.get(a, 0) for a in FINAL_ACTIONS},
+        "tokens": token_stats(every, settings),
+        "options": asdict(job.options), "prompts": str(job.prompts), "duration": job.duration,
+        "networks": [n.name for n in job.networks], "seeds": [min(job.seeds), max(job.seeds), len(job.seeds)],
+    }
+
+
+def build(job: DatasetJob, progress=None) -> dict:
+    """Drive what is missing, merge, write the splits and summary.json; returns the summary."""
+    start = time.perf_counter()
+    todo = prepare_out(job)
+    drive_episodes(job, todo, progress)
+    kept, stats = merge(job)
+    write_splits(job, kept)
+    summary = summarize(job, kept, stats, time.perf_counter() - start, len(todo))
+    (job.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary

@@ -1,0 +1,146 @@
+"""`sumo-drive dataset`: expert episodes -> the InstructChain instruction dataset (Alpaca JSONL) with a summary."""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from agent.config_files import ConfigError
+from sumo_drive.commands.common import parse_seeds, positive
+
+
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--workers '{text}' is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"--workers must be at least 1, got {value}")
+    return value
+
+
+def _steps(text: str) -> tuple[int, ...]:
+    try:
+        steps = tuple(sorted({int(s) for s in text.split(",")}))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--steps '{text}': expected a list like 1,4") from None
+    if not steps or not set(steps) <= {1, 2, 3, 4}:
+        raise argparse.ArgumentTypeError(f"--steps '{text}': chain steps are 1, 2, 3 and 4")
+    return steps
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("dataset", help="drive expert episodes and write the instruction dataset (JSONL)")
+    p.add_argument("--nets", default="all", help="bundled network names, comma-separated, or 'all' (default)")
+    p.add_argument("--seeds", default="0-199", help="seed range (0-199) or list; the seed picks the route")
+    p.add_argument("--out", type=Path, default=Path("data"), help="output folder (default: data/)")
+    p.add_argument("--prompts", type=Path, default=None,
+                   help="prompts YAML (default: $SUMO_DRIVE_PROMPTS or prompts/instructdriver.yaml)")
+    p.add_argument("--duration", type=positive("--duration"), default=30.0, help="seconds of expert driving")
+    p.add_argument("--workers", type=_workers, default=os.cpu_count() or 1, help="parallel episodes")
+    p.add_argument("--no-chain", action="store_true", help="ablation: the response is the trajectory only")
+    p.add_argument("--steps", type=_steps, default=(1, 2, 3, 4), help="ablation: chain steps kept, e.g. 1,4")
+    p.add_argument("--previous-plan", action="store_true", help="ablation: the previous plan is part of the input")
+    p.add_argument("--no-category-correction", action="store_true",
+                   help="ablation: object categories as SUMO reports them (no correction from box size)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _networks(text: str):
+    from agent.networks import bundled_networks
+
+    nets = bundled_networks()
+    if not nets:
+        raise ConfigError("no bundled networks found")
+    if text == "all":
+        return tuple(nets.values())
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in nets]
+    if unknown or not names:
+        raise ConfigError(f"--nets '{text}': unknown network '{unknown[0] if unknown else text}' "
+                          f"(choose from {', '.join(nets)} or all)")
+    for name in names:
+        if not nets[name].routes:
+            raise ConfigError(f"network '{name}' has no named routes")
+    return tuple(nets[n] for n in names)
+
+
+def _check_out(out: Path) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"--out '{out}': cannot write there ({exc.strerror or exc})") from None
+
+
+def main(args) -> int:
+    from agent.instruct.settings import default_prompts_path, load_prompts
+    from eval.dataset import DatasetJob, SampleOptions, build
+
+    seeds = tuple(parse_seeds(args.seeds))
+    networks = _networks(args.nets)
+    prompts = args.prompts if args.prompts is not None else default_prompts_path()
+    load_prompts(prompts)  # a malformed file stops here, in one line
+    _check_out(args.out)
+    options = SampleOptions(chain=not args.no_chain, steps=args.steps, previous_plan=args.previous_plan,
+                            category_correction=not args.no_category_correction)
+    job = DatasetJob(networks=networks, seeds=seeds, out=args.out, prompts=prompts, options=options,
+                     duration=args.duration, workers=args.workers)
+    if args.quiet:
+        summary = build(job)
+    else:
+        summary = _build_with_progress(job, build)
+    _print_summary(summary, args.out)
+    failed = summary["episodes"].get("error", 0)
+    return 0 if not failed else 1
+
+
+def _build_with_progress(job, build) -> dict:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from eval.dataset import shard_path
+
+    columns = (TextColumn("episodes"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[samples]} samples"),
+               TimeRemainingColumn())
+    with Progress(*columns, transient=True) as bar:
+        task = bar.add_task("episodes", total=len(job.networks) * len(job.seeds), samples=0)
+        done_before = sum(1 for net in job.networks for seed in job.seeds if shard_path(job.out, net, seed).is_file())
+        bar.update(task, completed=done_before)
+        counted = [0]
+
+        def progress(result: dict) -> None:
+            counted[0] += result["samples"]
+            bar.update(task, advance=1, samples=counted[0])
+
+        return build(job, progress)
+
+
+def _print_summary(summary: dict, out: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(file=sys.stdout)
+    s = summary["samples"]
+    console.print(f"wrote {s['total']} samples to {out}/ (train {s['train']}, validation {s['validation']}, "
+                  f"test {s['test']}); {summary['duplicates_dropped']} near-duplicate frames dropped; "
+                  f"episodes {summary['episodes']}; {summary['wall_seconds']} s"
+                  + (f", {summary['samples_per_second']} samples/s" if summary["samples_per_second"] else ""))
+    tokens = summary["tokens"]
+    if tokens.get("tokenizer") is None:
+        console.print(f"token counts skipped: {tokens['reason']}")
+    elif tokens.get("samples"):
+        console.print(f"prompt + response tokens ({tokens['tokenizer']}): median {tokens['median']:g}, "
+                      f"p5 {tokens['p5']:g}, p95 {tokens['p95']:g}, max {tokens['max']} "
+                      f"(instruction {tokens['instruction']}, response median {tokens['output_median']:g})")
+    table = Table(title="final actions")
+    table.add_column("action")
+    table.add_column("samples", justify="right")
+    table.add_column("share", justify="right")
+    total = max(s["total"], 1)
+    for action, n in summary["final_action_balance"].items():
+        if n:
+            table.add_row(action, str(n), f"{100 * n / total:.1f}%")
+    console.print(table)

@@ -1,0 +1,96 @@
+"""Dataset building: futures from later planning instants, splits, dedupe, ablations; one tiny CLI run."""
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+
+from agent.instruct.settings import load_prompts
+from agent.types import Pose
+from eval.dataset import SampleOptions, dedupe_key, episode_samples, expert_futures, split_of
+from tests.conftest import run_cli
+from tests.test_rule_planner import scene
+
+S = load_prompts()
+META = {"network": "synthetic", "route": "r", "seed": 0, "split": "train"}
+
+
+def drive(n: int = 21, speed: float = 10.0, heading: float = 0.3) -> list:
+    """Scenes every 0.5 s of an ego driving straight at `speed` along `heading` in the world."""
+    c, s = np.cos(heading), np.sin(heading)
+    return [dataclasses.replace(scene(speed=speed), time=100.0 + 0.5 * k,
+                                ego_world=Pose(speed * 0.5 * k * c, speed * 0.5 * k * s, heading)) for k in range(n)]
+
+
+def test_futures_come_from_later_instants_in_the_ego_frame():
+    futures = expert_futures(drive())
+    assert sorted(futures) == [0, 1, 2, 3, 4]  # 16 later instants needed
+    np.testing.assert_allclose(futures[0][:, 0], 5.0 * np.arange(1, 17), atol=1e-9)
+    np.testing.assert_allclose(futures[0][:, 1:], 0.0, atol=1e-9)
+
+
+def test_a_gap_in_the_instants_means_no_future():
+    scenes = drive()
+    del scenes[10]
+    assert sorted(expert_futures(scenes)) == []
+
+
+def test_split_by_seed():
+    assert [split_of(s) for s in (0, 7, 8, 9, 18, 19, 20)] == ["train", "train", "validation", "test", "validation",
+                                                             "test", "train"]
+
+
+def test_samples_and_ablations():
+    scenes = drive()
+    (full, *_) = episode_samples(scenes, S, SampleOptions(), META)
+    assert set(full) == {"instruction", "input", "output", "meta"}
+    assert full["meta"]["final_action"] == "keep_straight" and full["meta"]["time"] == 100.0
+    assert full["output"].startswith("1. Preliminary action: go straight")
+    assert "\nTrajectory:\n[[5.00," in full["output"]
+    bare = episode_samples(scenes, S, SampleOptions(chain=False), META)[0]
+    assert bare["output"].startswith("Trajectory:\n")
+    subset = episode_samples(scenes, S, SampleOptions(steps=(1, 4)), META)[0]["output"].splitlines()
+    assert subset[0].startswith("1.") and subset[1].startswith("4.") and len(subset) == 4
+    with_plan = episode_samples(scenes, S, SampleOptions(previous_plan=True), META)
+    assert len(with_plan) == 4  # the first instant has no previous plan
+    assert "Previous plan: [[0.00,0.00,0.00],[5.00,0.00,0.00]," in with_plan[0]["input"]
+    assert "Previous plan" not in full["input"]
+
+
+def test_dedupe_key_ignores_differences_below_one_unit():
+    a = {"input": "speed 10.04 at [1.2,3.4]", "output": "x"}
+    assert dedupe_key(a) == dedupe_key({"input": "speed 10.3 at [1.4,3.1]", "output": "x"})
+    assert dedupe_key(a) != dedupe_key({"input": "speed 12.0 at [1.2,3.4]", "output": "x"})
+
+
+def test_dataset_command_writes_splits_and_resumes(tmp_path):
+    out = tmp_path / "data"
+    args = ("dataset", "--nets", "intersection", "--seeds", "9", "--duration", "20", "--workers", "1", "--quiet",
+            "--out", str(out))
+    first = run_cli(*args)
+    assert first.returncode == 0, first.stderr
+    rows = [json.loads(line) for line in (out / "test.jsonl").read_text().splitlines()]
+    assert len(rows) >= 15 and (out / "train.jsonl").read_text() == ""
+    assert all(set(r) == {"instruction", "input", "output", "meta"} for r in rows)
+    assert {type(v).__name__ for r in rows for v in r["meta"].values()} <= {"str", "int", "float", "list"}
+    assert all(r["meta"]["tags"] and r["meta"]["seed"] == 9 for r in rows)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["samples"]["test"] == len(rows) and summary["episodes_driven_now"] == 1
+    again = run_cli(*args)
+    assert again.returncode == 0 and json.loads((out / "summary.json").read_text())["episodes_driven_now"] == 0
+    assert "samples" in again.stdout
+
+
+def test_dataset_bad_input_is_one_line_exit_2(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    bad_yaml = tmp_path / "p.yaml"
+    bad_yaml.write_text("rules: [1\n")
+    cases = [(("--nets", "nowhere"), "unknown network 'nowhere'"), (("--seeds", "3-x"), "--seed '3-x'"),
+             (("--out", str(blocker / "sub")), "cannot write there"), (("--prompts", str(bad_yaml)), "p.yaml:2"),
+             (("--steps", "1,7"), "chain steps are 1, 2, 3 and 4")]
+    for extra, message in cases:
+        result = run_cli("dataset", "--out", str(tmp_path / "o"), *extra)
+        assert result.returncode == 2, (extra, result.stderr)
+        assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr

@@ -1,0 +1,120 @@
+"""Fine-tuning on a tiny Llama and data made in the test: response-only labels, loss falls, checkpoints resume."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("peft")
+
+from test_llm_tiny import tiny_base, write_data  # noqa: E402,F401
+
+import agent.llm.train as training  # noqa: E402
+from agent.llm.model import load_model  # noqa: E402
+from agent.llm.train import TrainSettings, collate, encode_example, lr_at, response_loss, train  # noqa: E402
+from sumo_drive.cli import main as cli  # noqa: E402
+
+
+def prompt_of(row):
+    return f"### Instruction: {row['instruction']} ### Input: {row['input']} ### Response:"
+
+
+def _loss(model_dir, data, adapter=None):
+    """Mean response loss over train.jsonl."""
+    lm = load_model(model_dir, adapter, dtype="float32", device="cpu")
+    rows = training.read_split(data / "train.jsonl")
+    batches = [collate([encode_example(lm.tokenizer, prompt_of(r), r["output"])], 1, "cpu") for r in rows]
+    with torch.no_grad():
+        return sum(float(response_loss(lm.model, b)) for b in batches) / len(batches)
+
+
+def test_labels_cover_the_response_and_eos_although_pad_is_eos(tiny_base):
+    tok = load_model(tiny_base, device="cpu", dtype="float32").tokenizer
+    assert tok.pad_token_id == tok.eos_token_id
+    example = encode_example(tok, "### Input: speed 1.2 ### Response:", " go straight")
+    prompt = len(tok("### Input: speed 1.2 ### Response:")["input_ids"])
+    assert example.labels[:prompt] == [-100] * prompt
+    assert example.labels[prompt:] == example.ids[prompt:] and example.labels[-1] == tok.eos_token_id
+    batch = collate([example, encode_example(tok, "x", " y")], tok.pad_token_id, "cpu")
+    assert batch["labels"][0, -1] == tok.eos_token_id and batch["labels"][1, -1] == -100
+
+
+def test_schedule_warms_up_then_decays_to_min_lr():
+    lrs = [lr_at(s, 40, 10, 5e-5, 5e-6) for s in range(40)]
+    assert lrs[0] == pytest.approx(5e-6) and lrs[9] == pytest.approx(5e-5)
+    assert all(a >= b for a, b in zip(lrs[9:], lrs[10:])) and lrs[-1] == pytest.approx(5e-6)
+
+
+@pytest.mark.parametrize("full", [False, True])
+def test_a_few_steps_lower_the_loss(tiny_base, tmp_path, full):
+    data = write_data(tmp_path / "data")
+    before = _loss(tiny_base, data)
+    settings = TrainSettings(full=full, rank=8, lr=3e-2 if not full else 1e-2, min_lr=1e-3, epochs=3,
+                             warmup_epochs=0.5, grad_accum=1, precision="fp32")
+    result = train(data, tiny_base, tmp_path / "out", prompt_of, settings)
+    after = _loss(tmp_path / "out", data) if full else _loss(tiny_base, data, tmp_path / "out")
+    assert after < before - 2
+    assert result.steps == 18 and len(result.validation_losses) == 3 and result.tokens_per_s > 0
+    summary = json.loads((tmp_path / "out" / "training.json").read_text())
+    assert summary["validation_losses"] == result.validation_losses
+    assert not (tmp_path / "out" / "checkpoint").exists()
+
+
+def _adapter(out):
+    from safetensors.torch import load_file
+    return load_file(out / "adapter_model.safetensors")
+
+
+def test_train_command_resumes_from_a_checkpoint(tiny_base, tmp_path, monkeypatch):
+    data = write_data(tmp_path / "data")
+    args = ["train", "--data", str(data), "--base", str(tiny_base), "--epochs", "2", "--lr", "1e-2",
+            "--rank", "4", "--checkpoint-every", "2", "--precision", "fp32", "--quiet"]
+    assert cli(args + ["--out", str(tmp_path / "straight")]) == 0
+    save = training._save_checkpoint
+
+    def save_then_stop(*a, **k):
+        save(*a, **k)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(training, "_save_checkpoint", save_then_stop)
+    interrupted = tmp_path / "interrupted"
+    assert cli(args + ["--out", str(interrupted)]) == 130
+    assert json.loads((interrupted / "checkpoint" / "state.json").read_text())["step"] == 2
+    monkeypatch.setattr(training, "_save_checkpoint", save)
+    assert cli(args + ["--out", str(interrupted)]) == 2  # no --resume: the folder is not empty
+    assert cli(args + ["--out", str(interrupted), "--resume"]) == 0
+    straight, resumed = _adapter(tmp_path / "straight"), _adapter(interrupted)
+    assert straight.keys() == resumed.keys()
+    assert all(torch.allclose(straight[k], resumed[k], atol=1e-6) for k in straight)
+    summary = json.loads((interrupted / "training.json").read_text())
+    assert summary["steps"] == 6 and len(summary["validation_losses"]) == 2
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: (d / "validation.jsonl").unlink(), "validation.jsonl: data file not found"),
+    (lambda d: (d / "train.jsonl").write_text('{"instruction": "a"}\n'), "train.jsonl:1: expected a JSON object"),
+    (lambda d: (d / "train.jsonl").write_text("not json\n"), "train.jsonl:1: not valid JSON"),
+])
+def test_bad_data_is_one_line_and_exit_2(tiny_base, tmp_path, capsys, change, message):
+    data = write_data(tmp_path / "data")
+    change(data)
+    code = cli(["train", "--data", str(data), "--base", str(tiny_base), "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--lr", "-1"], "--lr must be a positive"),
+    (["--epochs", "two"], "--epochs 'two' is not an integer"),
+    (["--base", "/nonexistent/model"], "/nonexistent/model: model directory not found"),
+])
+def test_bad_arguments_are_one_line_and_exit_2(tiny_base, tmp_path, capsys, extra, message):
+    data = write_data(tmp_path / "data")
+    args = ["train", "--data", str(data), "--base", str(tiny_base), "--out", str(tmp_path / "o"), "--quiet"]
+    try:
+        code = cli(args + extra)
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and err.count("\n") == 1
