@@ -5,6 +5,7 @@ import json
 import math
 import random
 import time as wallclock
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -17,7 +18,7 @@ from agent.monitors import default_monitors, summarize
 from agent.networks import EgoRoute, Network
 from agent.planners.base import Planner
 from agent.scene import EgoTrack, RouteTracker, SceneBuilder, category_of
-from agent.sim import STEP_LENGTH, Simulation, SimulationError
+from agent.sim import STEP_LENGTH, Simulation, SimulationError, VehicleRecord
 from agent.types import Event, Neighbors, Plan, Pose, Scene, StepFrame
 
 INSERT_TIMEOUT = 120.0  # s of sim time to wait for SUMO to insert the ego
@@ -37,6 +38,10 @@ class EpisodeConfig:
     warmup: float = 3.0  # s SUMO drives the ego after insertion (gives the planner a history)
     replan_period: float = 0.5  # s between planner calls
     gui: bool = False
+    start_time: float | None = None  # sim time (s) of take-over; SUMO drives the ego until then (replaces warmup)
+    replay: Mapping[int, list[VehicleRecord]] | None = None  # step -> recorded vehicles; the ego follows its record
+    # until start_time, and all along when the planner does not drive (the expert replays its own log)
+    record_background: bool = False  # keep every step's background in Episode.background_log (for a replay)
 
 
 @dataclass
@@ -94,12 +99,13 @@ class Episode:
         self._events: list[Event] = []
         self._latencies: list[float] = []
         self._steps = 0
+        self.background_log: list[tuple[int, list[VehicleRecord]]] = []
 
     def run(self) -> EpisodeResult:
         cfg = self.config
         start_wall = wallclock.perf_counter()
         try:
-            sim = Simulation(cfg.network.sumocfg, cfg.seed, gui=cfg.gui)
+            sim = Simulation(cfg.network.sumocfg, cfg.seed, gui=cfg.gui, demand_vehicles=cfg.replay is None)
         except SimulationError as exc:
             return self._result("error", str(exc), {}, [], [], start_wall, 0)
         try:
@@ -111,6 +117,19 @@ class Episode:
         finally:
             sim.close()
 
+    def _step(self, sim: Simulation, replay_ego: bool = False) -> None:
+        """One simulation step, with the background (and during the warm-up the ego) replayed into it or recorded
+        after it."""
+        cfg = self.config
+        if cfg.replay is not None:
+            records = cfg.replay.get(round(sim.time / STEP_LENGTH) + 1, [])
+            sim.replay_vehicles(records)
+            if replay_ego:
+                sim.replay_ego(records)
+        sim.step()
+        if cfg.record_background:
+            self.background_log.append((round(sim.time / STEP_LENGTH), sim.record_vehicles()))
+
     # ------------------------------------------------------------ the loop
     def _drive(self, sim: Simulation, start_wall: float) -> EpisodeResult:
         cfg, planner = self.config, self.planner
@@ -121,7 +140,7 @@ class Episode:
             if sim.time > route.depart + INSERT_TIMEOUT:
                 return self._result("error", f"SUMO did not insert the ego within {INSERT_TIMEOUT:.0f} s", {}, [], [],
                                     start_wall, 0)
-            sim.step()
+            self._step(sim)
 
         dt = STEP_LENGTH
         track = EgoTrack(dt)
@@ -129,8 +148,12 @@ class Episode:
         builder = SceneBuilder(sim.roadmap)
         reading = sim.read_ego()
         track.append(reading.x, reading.y, reading.yaw, reading.speed)
-        for _ in range(int(round(cfg.warmup / dt))):
-            sim.step()
+        if cfg.start_time is not None and sim.time > cfg.start_time + 1e-6:
+            return self._result("error", f"the ego entered at t={sim.time:.1f}s, after the start time "
+                                         f"{cfg.start_time:.1f}s", {}, [], [], start_wall, 0)
+        warmup = cfg.warmup if cfg.start_time is None else cfg.start_time - sim.time
+        for _ in range(int(round(warmup / dt))):
+            self._step(sim, replay_ego=True)
             if not sim.ego_present():
                 return self._result("error", "the ego left the simulation during warm-up", {}, [], [], start_wall, 0)
             reading = sim.read_ego()
@@ -168,7 +191,7 @@ class Episode:
             if drives:
                 x, y, yaw = follower.pose_at(now + dt)
                 sim.move_ego(x, y, yaw, reading.length)
-            sim.step()
+            self._step(sim, replay_ego=not drives)
             steps = self._steps = steps + 1
             if not sim.ego_present() or sim.teleported_or_removed():
                 status, reason = "ego_lost", f"SUMO removed or teleported the ego at t={sim.time:.1f}s"

@@ -6,8 +6,10 @@ positions are converted here, through agent.geometry.
 from __future__ import annotations
 
 import shutil
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 
@@ -28,6 +30,10 @@ MEASUREMENT_OPTIONS = (
     "--time-to-teleport", "-1",
     "--lanechange.duration", "3",  # lane changes take 3 s instead of one step (SUMO jumps sideways otherwise)
 )
+
+
+VEHICLE_DEMAND_TAGS = ("vehicle", "flow", "trip")  # what a replay run drops from the demand (persons and types stay)
+REPLAY_ROUTE_PREFIX = "replay_route_"
 
 
 class SimulationError(RuntimeError):
@@ -97,12 +103,47 @@ class EgoReading:
     width: float
 
 
+@dataclass(frozen=True, slots=True)
+class VehicleRecord:
+    """One background vehicle at one step, recorded for log replay (box-centre pose, SI units)."""
+
+    id: str
+    type_id: str
+    x: float
+    y: float
+    yaw: float
+    speed: float
+    length: float
+    route: tuple[str, ...]
+
+
+def vehicle_free_demand(sumocfg: str | Path, out_path: Path) -> Path:
+    """Write the scenario's route files minus every vehicle, flow and trip (vTypes and persons stay) to out_path."""
+    sumocfg = Path(sumocfg)
+    node = ElementTree.parse(sumocfg).getroot().find("./input/route-files")
+    merged = ElementTree.Element("routes")
+    for name in (node.get("value", "").split(",") if node is not None else []):
+        if name.strip():
+            for child in ElementTree.parse(sumocfg.parent / name.strip()).getroot():
+                if child.tag not in VEHICLE_DEMAND_TAGS:
+                    merged.append(child)
+    ElementTree.ElementTree(merged).write(out_path, encoding="unicode")
+    return out_path
+
+
 class Simulation:
     """One running SUMO simulation (libsumo allows one per process)."""
 
-    def __init__(self, sumocfg: str | Path, seed: int, gui: bool = False, extra_args: tuple[str, ...] = ()):
+    def __init__(self, sumocfg: str | Path, seed: int, gui: bool = False, extra_args: tuple[str, ...] = (),
+                 demand_vehicles: bool = True):
+        """`demand_vehicles` False loads the scenario's demand without its vehicles (for a replayed background)."""
         self._sim = _backend(gui)
         self._tc = self._sim.constants
+        self._tmp = None
+        if not demand_vehicles:
+            self._tmp = tempfile.TemporaryDirectory(prefix="sumo-drive-")
+            demand = vehicle_free_demand(sumocfg, Path(self._tmp.name) / "demand.rou.xml")
+            extra_args = (*extra_args, "--route-files", str(demand))
         args = [_sumo_binary(gui), "-c", str(sumocfg), "--step-length", str(STEP_LENGTH), "--seed", str(int(seed)),
                 *MEASUREMENT_OPTIONS, "--no-step-log", "true", "--no-warnings", "true",
                 "--duration-log.disable", "true", *extra_args]
@@ -114,6 +155,7 @@ class Simulation:
             raise SimulationError(f"SUMO could not start {sumocfg}: {exc}") from exc
         self._subscribed = False
         self._type_sizes: dict[str, tuple[float, float]] = {}
+        self._replayed: set[str] = set()
         self.roadmap = self._read_roadmap()
 
     # ------------------------------------------------------------ lifecycle
@@ -124,6 +166,8 @@ class Simulation:
             self._sim.close()
         except Exception:
             pass  # closing a simulation that already failed must not raise
+        if self._tmp is not None:
+            self._tmp.cleanup()
 
     def __enter__(self) -> "Simulation":
         return self
@@ -310,3 +354,50 @@ class Simulation:
         return (EGO_ID in self._sim.simulation.getStartingTeleportIDList()
                 or EGO_ID in self._sim.simulation.getArrivedIDList())
 
+
+    # ------------------------------------------------------------ log replay (non-reactive background)
+    def record_vehicles(self) -> list[VehicleRecord]:
+        """Every vehicle now, the ego included (box-centre poses), sorted by id, for a later replay."""
+        v = self._sim.vehicle
+        out = []
+        for vid in sorted(v.getIDList()):
+            fx, fy = v.getPosition(vid)
+            yaw = geometry.sumo_angle_to_yaw(v.getAngle(vid))
+            length = float(v.getLength(vid))
+            cx, cy = geometry.front_bumper_to_center(fx, fy, yaw, length)
+            out.append(VehicleRecord(vid, v.getTypeID(vid), float(cx), float(cy), float(yaw), float(v.getSpeed(vid)),
+                                     length, tuple(v.getRoute(vid))))
+        return out
+
+    def replay_vehicles(self, records: list[VehicleRecord]) -> None:
+        """Place the background for the next step exactly as recorded: new ids are added (speed mode 0, no lane
+        changes), every recorded vehicle gets one moveToXY(keepRoute=2), vehicles no longer recorded are removed.
+        The ego's record is left to `replay_ego`."""
+        v = self._sim.vehicle
+        records = [r for r in records if r.id != EGO_ID]
+        wanted = {r.id for r in records}
+        for vid in sorted(self._replayed - wanted):
+            try:
+                v.remove(vid)
+            except Exception:
+                pass  # already gone (SUMO may remove a vehicle placed past its route's end)
+        self._replayed &= wanted
+        for r in records:
+            try:
+                if r.id not in self._replayed:
+                    route_id = REPLAY_ROUTE_PREFIX + r.id
+                    self._sim.route.add(route_id, list(r.route))
+                    v.add(r.id, route_id, typeID=r.type_id, depart="now", departLane="best")
+                    v.setSpeedMode(r.id, 0)
+                    v.setLaneChangeMode(r.id, 0)
+                    self._replayed.add(r.id)
+                fx, fy = geometry.center_to_front_bumper(r.x, r.y, r.yaw, r.length)
+                v.moveToXY(r.id, "", -1, fx, fy, geometry.yaw_to_sumo_angle(r.yaw), 2)
+            except Exception as exc:
+                raise SimulationError(f"could not replay vehicle '{r.id}' at t={self.time:.1f}s: {exc}") from exc
+
+    def replay_ego(self, records: list[VehicleRecord]) -> None:
+        """Place the ego where the records have it for the next step (when they have it and it is in the network)."""
+        for r in records:
+            if r.id == EGO_ID and self.ego_present():
+                self.move_ego(r.x, r.y, r.yaw, r.length)

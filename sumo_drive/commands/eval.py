@@ -1,0 +1,128 @@
+"""`sumo-drive eval`: run a scenario suite with planners in open-loop, non-reactive and reactive closed loop, and
+report nuPlan-style scores; compare runs; regenerate the frozen suites."""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+from pathlib import Path
+
+from agent.config_files import ConfigError
+from sumo_drive.commands.common import parse_seeds, positive
+
+MODE_CHOICES = ("open", "nr", "r", "all")
+
+
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--workers '{text}' is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"--workers must be at least 1, got {value}")
+    return value
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("eval", help="evaluate planners on a scenario suite (OLS / NR-CLS / R-CLS)")
+    p.add_argument("--suite", default="smoke", help="suite name in eval/suites/ or a .yaml path (default: smoke)")
+    p.add_argument("--planner", default="rule", help="planner(s), comma-separated: rule, expert, constant")
+    p.add_argument("--mode", default="all", choices=MODE_CHOICES,
+                   help="open (open loop), nr (non-reactive), r (reactive) or all (default)")
+    p.add_argument("--workers", type=_workers, default=1, help="parallel jobs (one simulation per process)")
+    p.add_argument("--out", type=Path, default=None, help="run folder: results.jsonl, logs, reports")
+    p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool or Ray")
+    p.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray on 127.0.0.1)")
+    p.add_argument("--timeout", type=positive("--timeout"), default=300.0, help="seconds per job before it is killed")
+    p.add_argument("--compare", nargs="+", type=Path, metavar="RUN", help="print runs' tables side by side")
+    p.add_argument("--build-suites", action="store_true",
+                   help="regenerate eval/suites/ (mining runs, rule-planner runs for sumo14-hard) under --out")
+    p.add_argument("--seeds", default="0-9", help="seeds mined by --build-suites (default 0-9)")
+    p.add_argument("--no-hard", action="store_true", help="with --build-suites: leave sumo14-hard.yaml as it is")
+
+
+def _planners(text: str) -> tuple[str, ...]:
+    from agent.planners import PLANNER_NAMES
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    for n in names or ("",):
+        if n not in PLANNER_NAMES:
+            raise ConfigError(f"unknown planner '{n}' (choose from {', '.join(PLANNER_NAMES)})")
+    return names
+
+
+def _writable(out: Path | None) -> Path:
+    if out is None:
+        raise ConfigError("--out is required: the run folder for results.jsonl, logs and reports")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write-test-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: not writable ({exc.strerror or exc})") from None
+    return out
+
+
+class _Bar:
+    """A rich progress bar with ETA, fed by the runner's progress callback."""
+
+    def __init__(self):
+        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
+                                   TimeRemainingColumn)
+        self.progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                 TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
+        self.task = None
+
+    def __call__(self, advance: int, total: int, label: str) -> None:
+        if self.task is None:
+            self.task = self.progress.add_task(label, total=total)
+        self.progress.update(self.task, advance=advance, description=label, total=total)
+
+    def __enter__(self):
+        self.progress.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.progress.stop()
+
+
+def main(args) -> int:
+    from eval import report
+    if args.compare:
+        for d in args.compare:
+            if not (d / "results.jsonl").is_file():
+                raise ConfigError(f"--compare {d}: no results.jsonl there")
+        report.print_table(report.compare_rows(args.compare), "comparison")
+        return 0
+    if args.backend == "ray" and importlib.util.find_spec("ray") is None:
+        raise ConfigError("--backend ray needs Ray: pip install 'sumo-drive[ray]'")
+    if args.build_suites:
+        from eval.suite_builder import build_suites
+        seeds = parse_seeds(args.seeds)
+        out = _writable(args.out)
+        with _Bar() as bar:
+            suites = build_suites(out, seeds, args.workers, args.timeout, with_hard=not args.no_hard, progress=bar)
+        for name, suite in suites.items():
+            print(f"{name}: {len(suite.scenarios)} scenarios, {len(suite.types())} types")
+        return 0
+    from eval.runner import MODES, Batch, run_batch
+    from eval.scenarios import load_suite
+    suite = load_suite(args.suite)
+    planners = _planners(args.planner)
+    out = _writable(args.out)
+    modes = MODES if args.mode == "all" else (args.mode,)
+    batch = Batch(suite, planners, modes, out, workers=args.workers, backend=args.backend, address=args.address,
+                  timeout=args.timeout)
+    with _Bar() as bar:
+        records = run_batch(batch, bar)
+    from eval.results import RESULTS_FILE, read_results
+    everything = {r["key"]: r for r in read_results(out / RESULTS_FILE)}  # earlier batches in this run folder too
+    everything.update({r["key"]: r for r in records})
+    tables = report.write_reports(list(everything.values()), out)
+    report.print_table(tables["report"], f"{suite.name}: planners x OLS / NR-CLS / R-CLS")
+    report.print_table(tables["types"], f"{suite.name}: per scenario type")
+    failed = [r for r in records if r["status"] != "ok"]
+    for r in failed[:10]:
+        print(f"failed: {r['key']}: {r['status']}: {r['reason']}")
+    print(f"{len(records)} jobs, {len(failed)} failed; reports in {out}")
+    return 1 if failed else 0
