@@ -44,3 +44,16 @@ def positive(name: str):
             raise argparse.ArgumentTypeError(f"{name} must be a positive finite number, got {text}")
         return value
     return check
+
+
+def count(name: str):
+    """An argparse type for a whole number >= 1, with one-line errors naming the option."""
+    def check(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} '{text}' is not an integer") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{name} must be at least 1, got {text}")
+        return value
+    return check

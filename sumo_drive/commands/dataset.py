@@ -7,17 +7,7 @@ import sys
 from pathlib import Path
 
 from agent.config_files import ConfigError
-from sumo_drive.commands.common import parse_seeds, positive
-
-
-def _workers(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--workers '{text}' is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"--workers must be at least 1, got {value}")
-    return value
+from sumo_drive.commands.common import count, parse_seeds, positive
 
 
 def _steps(text: str) -> tuple[int, ...]:
@@ -38,7 +28,7 @@ def add_parser(sub) -> None:
     p.add_argument("--prompts", type=Path, default=None,
                    help="prompts YAML (default: $SUMO_DRIVE_PROMPTS or prompts/instructdriver.yaml)")
     p.add_argument("--duration", type=positive("--duration"), default=30.0, help="seconds of expert driving")
-    p.add_argument("--workers", type=_workers, default=os.cpu_count() or 1, help="parallel episodes")
+    p.add_argument("--workers", type=count("--workers"), default=os.cpu_count() or 1, help="parallel episodes")
     p.add_argument("--no-chain", action="store_true", help="ablation: the response is the trajectory only")
     p.add_argument("--steps", type=_steps, default=(1, 2, 3, 4), help="ablation: chain steps kept, e.g. 1,4")
     p.add_argument("--previous-plan", action="store_true", help="ablation: the previous plan is part of the input")

@@ -2,25 +2,14 @@
 report nuPlan-style scores; compare runs; regenerate the frozen suites."""
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import os
 from pathlib import Path
 
 from agent.config_files import ConfigError
-from sumo_drive.commands.common import parse_seeds, positive
+from sumo_drive.commands.common import count, parse_seeds, positive
 
 MODE_CHOICES = ("open", "nr", "r", "all")
-
-
-def _workers(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--workers '{text}' is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"--workers must be at least 1, got {value}")
-    return value
 
 
 def add_parser(sub) -> None:
@@ -29,7 +18,7 @@ def add_parser(sub) -> None:
     p.add_argument("--planner", default="rule", help="planner(s), comma-separated: rule, expert, constant")
     p.add_argument("--mode", default="all", choices=MODE_CHOICES,
                    help="open (open loop), nr (non-reactive), r (reactive) or all (default)")
-    p.add_argument("--workers", type=_workers, default=1, help="parallel jobs (one simulation per process)")
+    p.add_argument("--workers", type=count("--workers"), default=1, help="parallel jobs (one simulation per process)")
     p.add_argument("--out", type=Path, default=None, help="run folder: results.jsonl, logs, reports")
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool or Ray")
     p.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray on 127.0.0.1)")

@@ -4,25 +4,12 @@ Several GPUs: `accelerate launch --multi_gpu --num_processes N -m sumo_drive.cli
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
-from sumo_drive.commands.common import positive
+from sumo_drive.commands.common import count, positive
 
 SMOLLM2 = "smollm2"
-
-
-def _count(name: str):
-    def check(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} '{text}' is not an integer") from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be at least 1, got {text}")
-        return value
-    return check
 
 
 def add_parser(sub) -> None:
@@ -34,16 +21,16 @@ def add_parser(sub) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder, e.g. models/NAME")
     p.add_argument("--prompts", type=Path, default=None, help="prompt settings YAML (default: the bundled one)")
     p.add_argument("--full", action="store_true", help="full fine-tune instead of LoRA (for a small base)")
-    p.add_argument("--rank", type=_count("--rank"), default=16, help="LoRA rank; alpha = rank (default: 16)")
+    p.add_argument("--rank", type=count("--rank"), default=16, help="LoRA rank; alpha = rank (default: 16)")
     p.add_argument("--bias-norm", action="store_true", help="also train biases and norm weights")
-    p.add_argument("--epochs", type=_count("--epochs"), default=4, help="epochs, the first one warm-up (default: 4)")
-    p.add_argument("--max-steps", type=_count("--max-steps"), default=None,
+    p.add_argument("--epochs", type=count("--epochs"), default=4, help="epochs, the first one warm-up (default: 4)")
+    p.add_argument("--max-steps", type=count("--max-steps"), default=None,
                    help="optimizer steps at most; the schedule shrinks to fit")
     p.add_argument("--lr", type=positive("--lr"), default=5e-5, help="peak learning rate (default: 5e-5)")
     p.add_argument("--min-lr", type=positive("--min-lr"), default=5e-6, help="final learning rate (default: 5e-6)")
-    p.add_argument("--grad-accum", type=_count("--grad-accum"), default=2, help="micro-batches per step (default: 2)")
-    p.add_argument("--batch-size", type=_count("--batch-size"), default=1, help="examples per micro-batch (default: 1)")
-    p.add_argument("--checkpoint-every", type=_count("--checkpoint-every"), default=100,
+    p.add_argument("--grad-accum", type=count("--grad-accum"), default=2, help="micro-batches per step (default: 2)")
+    p.add_argument("--batch-size", type=count("--batch-size"), default=1, help="examples per micro-batch (default: 1)")
+    p.add_argument("--checkpoint-every", type=count("--checkpoint-every"), default=100,
                    help="optimizer steps between checkpoints (default: 100)")
     p.add_argument("--precision", choices=("auto", "bf16", "fp32"), default="auto",
                    help="auto: bf16 autocast where the device computes bf16 natively (default)")
