@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import csv
 import sys
+import json
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
 from eval.results import RESULTS_FILE, read_results
+from eval.runner import episode_dir
 
 COLUMNS = (("OLS", "open", "ols"), ("NR-CLS", "nr", "cls"), ("R-CLS", "r", "cls"),
            ("NR-CLS (TL)", "nr", "cls_tl"), ("R-CLS (TL)", "r", "cls_tl"))
@@ -82,6 +84,35 @@ def write_reports(records: list[dict], out: Path) -> dict[str, list[dict]]:
         write_csv(rows, out / f"{name}.csv")
         (out / f"{name}.md").write_text(markdown(rows))
     return tables
+
+
+def figure_rows(records: list[dict], out: Path, mode: str) -> list[dict[str, Any]]:
+    """Closed-loop results of one mode as eval.report_plots rows (CLS in 0..100, the episode folder for
+    thumbnails, the planner's median latency per scenario from its timing.json)."""
+    rows = []
+    for rec in records:
+        if rec.get("kind") != "episode" or rec.get("mode") != mode or rec.get("status") != "ok":
+            continue
+        run_dir = episode_dir(out, rec["planner"], mode, rec["scenario_id"])
+        timing_file = run_dir / "timing.json"
+        timing = json.loads(timing_file.read_text()) if timing_file.is_file() else {}
+        median = timing.get("planner_ms_median")
+        rows.append({"scenario_id": rec["scenario_id"], "type": rec["type"], "planner": rec["planner"],
+                     "scores": {"CLS": 100.0 * rec["scores"]["cls"]},
+                     "latency_ms": [median] if median is not None else [],
+                     "run_dir": str(run_dir) if (run_dir / "log.jsonl").is_file() else None})
+    return rows
+
+
+def write_figures(records: list[dict], out: Path) -> list[Path]:
+    """out/figures-<mode>/report.md (score bars, latency, worst scenarios with thumbnails) per closed-loop mode."""
+    from eval.report_plots import write_report
+    pages = []
+    for mode, name in (("r", "R-CLS"), ("nr", "NR-CLS")):
+        rows = figure_rows(records, out, mode)
+        if rows:
+            pages.append(write_report(rows, out / f"figures-{mode}", title=f"Evaluation report: {name}"))
+    return pages
 
 
 def print_table(rows: list[dict[str, Any]], title: str, console=None) -> None:

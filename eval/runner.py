@@ -39,6 +39,11 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "__", text)
 
 
+def episode_dir(out: Path, planner: str, mode: str, scenario_id: str) -> Path:
+    """The folder holding one scenario episode's log, metrics and timing."""
+    return out / "episodes" / planner / mode / _slug(scenario_id)
+
+
 def reference_tasks(batch: Batch) -> list[dict[str, Any]]:
     """One reference run per (network, route, seed) of the suite, logged from REFERENCE_HISTORY s before its
     earliest scenario (scenarios start at least that long after the ego enters) to past its latest one."""
@@ -66,7 +71,7 @@ def episode_tasks(batch: Batch, references: dict[str, dict]) -> list[dict[str, A
                 tasks.append({"kind": "episode", "key": f"episode|{sc.id}|{planner}|{mode}", "suite": batch.suite.name,
                               "scenario": asdict(sc), "scenario_id": sc.id, "type": sc.type, "planner": planner,
                               "mode": mode, "reference_key": ref["key"], "reference_dir": ref["dir"],
-                              "dir": str(batch.out / "episodes" / planner / mode / _slug(sc.id))})
+                              "dir": str(episode_dir(batch.out, planner, mode, sc.id))})
     return tasks
 
 

@@ -108,10 +108,12 @@ def main(args) -> int:
     everything = {r["key"]: r for r in read_results(out / RESULTS_FILE)}  # earlier batches in this run folder too
     everything.update({r["key"]: r for r in records})
     tables = report.write_reports(list(everything.values()), out)
+    figures = report.write_figures(list(everything.values()), out)
     report.print_table(tables["report"], f"{suite.name}: planners x OLS / NR-CLS / R-CLS")
     report.print_table(tables["types"], f"{suite.name}: per scenario type")
     failed = [r for r in records if r["status"] != "ok"]
     for r in failed[:10]:
         print(f"failed: {r['key']}: {r['status']}: {r['reason']}")
-    print(f"{len(records)} jobs, {len(failed)} failed; reports in {out}")
+    print(f"{len(records)} jobs, {len(failed)} failed; reports in {out}"
+          + "".join(f", {page.relative_to(out)}" for page in figures))
     return 1 if failed else 0
