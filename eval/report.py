@@ -104,14 +104,23 @@ def figure_rows(records: list[dict], out: Path, mode: str) -> list[dict[str, Any
     return rows
 
 
-def write_figures(records: list[dict], out: Path) -> list[Path]:
-    """out/figures-<mode>/report.md (score bars, latency, worst scenarios with thumbnails) per closed-loop mode."""
-    from eval.report_plots import write_report
+def write_figures(records: list[dict], out: Path, gifs: bool = False, n_worst: int = 5) -> list[Path]:
+    """out/figures-<mode>/report.md (score bars, latency, worst scenarios with thumbnails) per closed-loop mode;
+    with `gifs`, the worst scenarios are also animated (episode.gif in their folders) and linked."""
+    from eval.report_plots import worst_scenarios, write_report
     pages = []
     for mode, name in (("r", "R-CLS"), ("nr", "NR-CLS")):
         rows = figure_rows(records, out, mode)
-        if rows:
-            pages.append(write_report(rows, out / f"figures-{mode}", title=f"Evaluation report: {name}"))
+        if not rows:
+            continue
+        if gifs:
+            from eval.animate import render_episode
+            from eval.run_log import load_run
+            for row in worst_scenarios(rows, "CLS", n_worst):
+                if row["run_dir"]:
+                    row["gif"] = str(Path(row["run_dir"]) / "episode.gif")
+                    render_episode(load_run(Path(row["run_dir"])), Path(row["gif"]), every=4)
+        pages.append(write_report(rows, out / f"figures-{mode}", n_worst=n_worst, title=f"Evaluation report: {name}"))
     return pages
 
 

@@ -23,6 +23,7 @@ def add_parser(sub) -> None:
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool or Ray")
     p.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray on 127.0.0.1)")
     p.add_argument("--timeout", type=positive("--timeout"), default=300.0, help="seconds per job before it is killed")
+    p.add_argument("--gifs", action="store_true", help="animate the worst scenarios of the report into GIFs")
     p.add_argument("--compare", nargs="+", type=Path, metavar="RUN", help="print runs' tables side by side")
     p.add_argument("--build-suites", action="store_true",
                    help="regenerate eval/suites/ (mining runs, rule-planner runs for sumo14-hard) under --out")
@@ -108,7 +109,7 @@ def main(args) -> int:
     everything = {r["key"]: r for r in read_results(out / RESULTS_FILE)}  # earlier batches in this run folder too
     everything.update({r["key"]: r for r in records})
     tables = report.write_reports(list(everything.values()), out)
-    figures = report.write_figures(list(everything.values()), out)
+    figures = report.write_figures(list(everything.values()), out, gifs=args.gifs)
     report.print_table(tables["report"], f"{suite.name}: planners x OLS / NR-CLS / R-CLS")
     report.print_table(tables["types"], f"{suite.name}: per scenario type")
     failed = [r for r in records if r["status"] != "ok"]
