@@ -24,6 +24,7 @@ def add_parser(sub) -> None:
     p.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray on 127.0.0.1)")
     p.add_argument("--timeout", type=positive("--timeout"), default=300.0, help="seconds per job before it is killed")
     p.add_argument("--gifs", action="store_true", help="animate the worst scenarios of the report into GIFs")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--compare", nargs="+", type=Path, metavar="RUN", help="print runs' tables side by side")
     p.add_argument("--build-suites", action="store_true",
                    help="regenerate eval/suites/ (mining runs, rule-planner runs for sumo14-hard) under --out")
@@ -56,11 +57,11 @@ def _writable(out: Path | None) -> Path:
 class _Bar:
     """A rich progress bar with ETA, fed by the runner's progress callback."""
 
-    def __init__(self):
+    def __init__(self, quiet: bool = False):
         from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
                                    TimeRemainingColumn)
         self.progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                                 TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
+                                 TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), disable=quiet)
         self.task = None
 
     def __call__(self, advance: int, total: int, label: str) -> None:
@@ -90,7 +91,7 @@ def main(args) -> int:
         from eval.suite_builder import build_suites
         seeds = parse_seeds(args.seeds)
         out = _writable(args.out)
-        with _Bar() as bar:
+        with _Bar(args.quiet) as bar:
             suites = build_suites(out, seeds, args.workers, args.timeout, with_hard=not args.no_hard, progress=bar)
         for name, suite in suites.items():
             print(f"{name}: {len(suite.scenarios)} scenarios, {len(suite.types())} types")
@@ -103,7 +104,7 @@ def main(args) -> int:
     modes = MODES if args.mode == "all" else (args.mode,)
     batch = Batch(suite, planners, modes, out, workers=args.workers, backend=args.backend, address=args.address,
                   timeout=args.timeout)
-    with _Bar() as bar:
+    with _Bar(args.quiet) as bar:
         records = run_batch(batch, bar)
     from eval.results import RESULTS_FILE, read_results
     everything = {r["key"]: r for r in read_results(out / RESULTS_FILE)}  # earlier batches in this run folder too
