@@ -88,6 +88,19 @@ class EpisodeObserver(Protocol):
         """After each simulation step."""
 
 
+class SceneRecorder:
+    """An episode observer that keeps every Scene it is shown (one per planning instant)."""
+
+    def __init__(self) -> None:
+        self.scenes: list[Scene] = []
+
+    def on_plan(self, scene: Scene, plan: Plan | None, origin: tuple[float, float, float]) -> None:
+        self.scenes.append(scene)
+
+    def on_step(self, frame: StepFrame, events: list[Event]) -> None:
+        pass
+
+
 class Episode:
     """Runs one episode and tells its observers about every plan and step."""
 

@@ -10,23 +10,10 @@ import time
 
 import numpy as np
 
-from agent.episode import Episode, EpisodeConfig
+from agent.episode import Episode, EpisodeConfig, SceneRecorder
 from agent.networks import bundled_networks
 from agent.planners.rule import RulePlanner
 from agent.planners.simple import ExpertPlanner
-
-
-class SceneRecorder:
-    """An episode observer that keeps every Scene."""
-
-    def __init__(self):
-        self.scenes = []
-
-    def on_plan(self, scene, plan, origin):
-        self.scenes.append(scene)
-
-    def on_step(self, frame, events):
-        pass
 
 
 def record_scenes(seconds: float) -> list:

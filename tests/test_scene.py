@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from agent.episode import Episode, EpisodeConfig
+from agent.episode import Episode, EpisodeConfig, SceneRecorder
 from agent.networks import resolve_network, resolve_route
 from agent.planners.simple import ExpertPlanner
 from agent.types import CATEGORIES
@@ -10,18 +10,8 @@ from agent.types import CATEGORIES
 
 @pytest.fixture(scope="module")
 def scenes():
-    class Recorder:
-        def __init__(self):
-            self.scenes = []
-
-        def on_plan(self, scene, plan, origin):
-            self.scenes.append(scene)
-
-        def on_step(self, frame, events):
-            pass
-
     net = resolve_network("intersection")
-    recorder = Recorder()
+    recorder = SceneRecorder()
     Episode(EpisodeConfig(net, resolve_route(net, "north_straight"), seed=0, duration=25.0), ExpertPlanner(),
             (recorder,)).run()
     return recorder.scenes
