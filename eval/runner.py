@@ -112,12 +112,16 @@ def run_batch(batch: Batch, progress=None) -> list[dict[str, Any]]:
         total = len(todo) + n_eps
         if progress:
             progress(0, total, "reference runs")
-        for task, result in run_tasks(todo, batch):
+
+        def finish(task: dict, result: dict, label: str) -> None:
             rec = _record(task, result)
             log.append(rec)
             done[rec["key"]] = rec
             if progress:
-                progress(1, total, "reference runs")
+                progress(1, total, label)
+
+        for task, result in run_tasks(todo, batch):
+            finish(task, result, "reference runs")
         runnable = []
         for task in episodes_all:
             if task["key"] in done:
@@ -125,19 +129,11 @@ def run_batch(batch: Batch, progress=None) -> list[dict[str, Any]]:
             ref = done.get(task["reference_key"])
             if ref is None or ref["status"] != "ok":
                 why = ref["reason"] if ref else "not run"
-                rec = _record(task, {"status": "error", "reason": f"reference run failed: {why}"})
-                log.append(rec)
-                done[rec["key"]] = rec
-                if progress:
-                    progress(1, total, "episodes")
+                finish(task, {"status": "error", "reason": f"reference run failed: {why}"}, "episodes")
             else:
                 runnable.append(task)
         for task, result in run_tasks(runnable, batch):
-            rec = _record(task, result)
-            log.append(rec)
-            done[rec["key"]] = rec
-            if progress:
-                progress(1, total, "episodes")
+            finish(task, result, "episodes")
         out = [done[t["key"]] for t in refs if t["key"] in done]
         # a scenario shared with another suite keeps its result; it is reported under this suite and type
         out += [{**done[t["key"]], "suite": t["suite"], "type": t["type"]} for t in episodes_all if t["key"] in done]

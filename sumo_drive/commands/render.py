@@ -6,16 +6,7 @@ import sys
 from pathlib import Path
 
 from agent.config_files import ConfigError
-
-
-def _every(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--every '{text}' is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"--every must be at least 1, got {text}")
-    return value
+from sumo_drive.commands.common import count
 
 
 def _time(text: str) -> float:
@@ -34,7 +25,7 @@ def add_parser(sub) -> None:
     p.add_argument("--frame", type=_time, default=None,
                    help="sim time (s) of the .png frame (default: the first collision or red light, else the first "
                         "event, else the last step)")
-    p.add_argument("--every", type=_every, default=DEFAULT_EVERY,
+    p.add_argument("--every", type=count("--every"), default=DEFAULT_EVERY,
                    help=f"animate every N-th step (default: {DEFAULT_EVERY})")
     p.add_argument("--expert", type=Path, default=None,
                    help="run directory of the expert on the same seed (default: looked for next to RUN_DIR)")
