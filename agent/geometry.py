@@ -12,7 +12,6 @@ import numpy as np
 import shapely
 
 OFFROAD_TOLERANCE = 0.3  # m a box corner may lie outside the drivable area (nuPlan's tolerance)
-REAR_AXLE_FRACTION = 0.3  # rear axle sits this fraction of the length behind the box centre
 WHEELBASE_FRACTION = 0.6  # wheelbase as a fraction of the vehicle length
 
 
@@ -71,11 +70,6 @@ def front_bumper_to_center(x: float, y: float, yaw: float, length: float) -> tup
 def center_to_front_bumper(x: float, y: float, yaw: float, length: float) -> tuple[float, float]:
     """Box centre -> front bumper centre (what moveToXY expects)."""
     return x + 0.5 * length * math.cos(yaw), y + 0.5 * length * math.sin(yaw)
-
-
-def rear_axle_offset(length: float) -> float:
-    """Distance (m) from the box centre back to the rear axle, used by the kinematic bicycle model."""
-    return REAR_AXLE_FRACTION * length
 
 
 def wheelbase(length: float) -> float:
@@ -165,16 +159,6 @@ def headings(line: np.ndarray) -> np.ndarray:
     d = np.diff(line, axis=0)
     h = np.arctan2(d[:, 1], d[:, 0])
     return np.concatenate([h, h[-1:]]) if len(h) else np.zeros(len(line))
-
-
-def resample(line: np.ndarray, step: float) -> np.ndarray:
-    """Resample a polyline at a fixed arc-length step (keeps both ends)."""
-    s = arc_length(line)
-    if s[-1] <= 0:
-        return line[:1].copy()
-    n = max(int(math.ceil(s[-1] / step)), 1)
-    t = np.linspace(0.0, s[-1], n + 1)
-    return np.stack([np.interp(t, s, line[:, 0]), np.interp(t, s, line[:, 1])], axis=1)
 
 
 def interpolate_along(line: np.ndarray, s_line: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -214,9 +214,6 @@ class Simulation:
     def edge_length(self, edge_id: str) -> float:
         return float(self._sim.lane.getLength(f"{edge_id}_0"))
 
-    def edge_ids(self) -> list[str]:
-        return [e for e in self._sim.edge.getIDList() if not e.startswith(":")]
-
     def demand_routes(self) -> list[list[str]]:
         """Edge lists of the routes SUMO knows (from the scenario's demand), longest first."""
         routes = [list(self._sim.route.getEdges(r)) for r in self._sim.route.getIDList()]
