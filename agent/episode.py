@@ -174,6 +174,9 @@ class Episode:
             tracker.update(reading)
 
         drives = planner.drives_ego
+        reset = getattr(planner, "reset", None)
+        if reset is not None:
+            reset()
         if drives:
             sim.take_over()
         sim.subscribe_ego()
@@ -229,6 +232,9 @@ class Episode:
                 status, reason = "route_complete", f"reached the end of route '{route.name}'"
                 break
         metrics = summarize(monitors)
+        stats = getattr(planner, "stats", None)
+        if stats is not None:
+            metrics["planner_stats"] = stats()
         return self._result(status, reason, metrics, events, latencies, start_wall, steps)
 
     @staticmethod

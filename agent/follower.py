@@ -16,6 +16,20 @@ from agent.types import PLAN_TIMES, Plan
 STANDSTILL = 0.05  # m: a plan that moves less than this over 8 s holds the ego in place
 
 
+def plan_splines(xy: np.ndarray, yaws: np.ndarray, speed: float, yaw_rate: float) -> tuple[CubicSpline, CubicSpline]:
+    """Splines in time through the start pose and a plan's poses (rows at 0, PLAN_TIMES) that leave the start
+    with the given speed (along the start yaw) and yaw rate and end without acceleration."""
+    times = np.concatenate([[0.0], PLAN_TIMES])
+    v0 = speed * np.array([math.cos(yaws[0]), math.sin(yaws[0])])
+    return (CubicSpline(times, xy, bc_type=((1, v0), (2, np.zeros(2)))),
+            CubicSpline(times, np.unwrap(yaws), bc_type=((1, yaw_rate), (2, 0.0))))
+
+
+def is_standstill(poses: np.ndarray) -> bool:
+    """A plan (ego frame) the follower holds in place."""
+    return float(np.hypot(*poses[-1, :2])) < STANDSTILL
+
+
 class TrajectoryFollower:
     """Tracks the most recent plan; pose_at(t) gives the world box-centre pose at sim time t."""
 
@@ -30,18 +44,14 @@ class TrajectoryFollower:
                  yaw_rate: float) -> None:
         """Follow `plan`, made at sim time t0 in the ego frame whose world pose is `origin`."""
         world = geometry.poses_from_frame(plan.poses, origin)
-        times = np.concatenate([[0.0], PLAN_TIMES])
         xy = np.vstack([np.array(origin[:2])[None], world[:, :2]])
         self._t0 = t0
         self._last = origin
-        if np.linalg.norm(world[-1, :2] - np.array(origin[:2])) < STANDSTILL:
+        if is_standstill(plan.poses):
             self._hold, self._xy, self._yaw = origin, None, None
             return
         self._hold = None
-        v0 = speed * np.array([math.cos(origin[2]), math.sin(origin[2])])
-        self._xy = CubicSpline(times, xy, bc_type=((1, v0), (2, np.zeros(2))))
-        yaws = np.unwrap(np.concatenate([[origin[2]], world[:, 2]]))
-        self._yaw = CubicSpline(times, yaws, bc_type=((1, yaw_rate), (2, 0.0)))
+        self._xy, self._yaw = plan_splines(xy, np.concatenate([[origin[2]], world[:, 2]]), speed, yaw_rate)
 
     def pose_at(self, t: float) -> tuple[float, float, float]:
         """World pose at sim time t; never moves backwards against its own heading."""

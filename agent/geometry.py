@@ -61,6 +61,37 @@ def poses_from_frame(poses: np.ndarray, origin: tuple[float, float, float]) -> n
     return np.concatenate([xy, wrap_angle(poses[..., 2:3] + origin[2])], axis=-1)
 
 
+def advance_pose(pose: tuple[float, float, float], step) -> tuple[float, float, float]:
+    """The pose after a move [forward, left, turn] given in the frame of `pose`."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    return x + step[0] * c - step[1] * s, y + step[0] * s + step[1] * c, float(wrap_angle(yaw + step[2]))
+
+
+def steps_to_poses(steps: np.ndarray) -> np.ndarray:
+    """(N, 3) moves [forward, left, turn], each in the frame of the pose before it (the first from the origin)
+    -> (N, 3) poses in the origin's frame."""
+    poses, at = [], (0.0, 0.0, 0.0)
+    for step in np.asarray(steps, dtype=float):
+        at = advance_pose(at, step)
+        poses.append(at)
+    return np.array(poses).reshape(-1, 3)
+
+
+def poses_to_steps(poses: np.ndarray, decimals: tuple[int, int] | None = None) -> np.ndarray:
+    """The inverse of steps_to_poses. With decimals (position, yaw) each move is rounded and the next one is
+    measured from the pose the rounded moves reach, so rounding errors do not add up along the trajectory."""
+    steps, at = [], (0.0, 0.0, 0.0)
+    for pose in np.asarray(poses, dtype=float):
+        fwd, left = to_frame(pose[:2], at)
+        step = np.array([fwd, left, float(wrap_angle(pose[2] - at[2]))])
+        if decimals is not None:
+            step = np.array([float(f"{v:.{nd}f}") for v, nd in zip(step, (decimals[0], decimals[0], decimals[1]))])
+        steps.append(step)
+        at = advance_pose(at, step)
+    return np.array(steps).reshape(-1, 3)
+
+
 # ---------------------------------------------------------------- reference points of a vehicle
 def front_bumper_to_center(x: float, y: float, yaw: float, length: float) -> tuple[float, float]:
     """SUMO reports the front bumper centre; the box centre lies length/2 behind it."""

@@ -47,6 +47,9 @@ def table_rows(records: list[dict], by_type: bool = False) -> list[dict[str, Any
             row["type"] = key[2]
         for label, mode, field in COLUMNS:
             row[label] = _mean([episode_value(r, field) for r in by_mode.get(mode, [])])
+        stats = [r["planner_stats"] for mode in ("nr", "r") for r in by_mode.get(mode, []) if r.get("planner_stats")]
+        calls = sum(s.get("calls", 0) for s in stats)
+        row["LLM driven %"] = 100.0 * sum(s.get("driven_llm", 0) for s in stats) / calls if calls else None
         row["episodes"] = sum(len(v) for v in by_mode.values())
         row["failed"] = sum(r.get("status") != "ok" for v in by_mode.values() for r in v)
         rows.append(row)

@@ -33,6 +33,8 @@ class Batch:
     backend: str = "local"  # 'local' or 'ray'
     address: str | None = None
     timeout: float = DEFAULT_TIMEOUT
+    model: str | None = None  # model and adapter directories of the LLM planners
+    adapter: str | None = None
 
 
 def _slug(text: str) -> str:
@@ -71,6 +73,7 @@ def episode_tasks(batch: Batch, references: dict[str, dict]) -> list[dict[str, A
                 tasks.append({"kind": "episode", "key": f"episode|{sc.id}|{planner}|{mode}", "suite": batch.suite.name,
                               "scenario": asdict(sc), "scenario_id": sc.id, "type": sc.type, "planner": planner,
                               "mode": mode, "reference_key": ref["key"], "reference_dir": ref["dir"],
+                              "model": batch.model, "adapter": batch.adapter,
                               "dir": str(episode_dir(batch.out, planner, mode, sc.id))})
     return tasks
 
@@ -83,6 +86,8 @@ def _record(task: dict, result: dict) -> dict[str, Any]:
         rec.update({k: task[k] for k in ("suite", "scenario_id", "type", "planner", "mode")})
         rec["episode_status"] = result.get("episode_status")
         rec["scores"] = result.get("scores")
+        if result.get("planner_stats"):
+            rec["planner_stats"] = result["planner_stats"]
     else:
         rec["reference"] = task["reference"]
     return rec

@@ -3,6 +3,7 @@ frozen YAML list of them with a scenario type each (see eval/suites/)."""
 from __future__ import annotations
 
 import json
+from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -43,6 +44,16 @@ class Suite:
 
     def types(self) -> list[str]:
         return sorted({s.type for s in self.scenarios})
+
+
+def first_per_type(suite: Suite, n: int) -> Suite:
+    """The suite cut to its first n scenarios of each type (same name with '-Nper-type', same order)."""
+    kept, seen = [], Counter()
+    for sc in suite.scenarios:
+        if seen[sc.type] < n:
+            seen[sc.type] += 1
+            kept.append(sc)
+    return Suite(f"{suite.name}-{n}per-type", f"{suite.description} (first {n} of each type)", tuple(kept))
 
 
 def _line_of(node) -> str:

@@ -141,7 +141,7 @@ def run_episode(task: dict) -> dict[str, Any]:
     ref_rows = read_rows(ref_dir / "log.jsonl")
     replay = read_background(ref_dir / "background.jsonl.gz") if mode == "nr" else None
     cfg = _config(sc, duration=SCENARIO_DURATION, start_time=float(sc["start"]), replay=replay)
-    planner = make_planner(task["planner"])
+    planner = make_planner(task["planner"], task.get("model"), task.get("adapter"))
     buf = io.StringIO()
     log = JsonlEpisodeLog(buf)
     if mode == "open":
@@ -152,6 +152,8 @@ def run_episode(task: dict) -> dict[str, Any]:
     _write_episode(stage, result, buf.getvalue())
     stage.commit()
     out = _status(result)
+    if result.metrics.get("planner_stats"):
+        out["planner_stats"] = result.metrics["planner_stats"]
     if result.status != "error":
         rows = read_rows(Path(task["dir"]) / "log.jsonl")
         out["scores"] = score_episode(mode, rows, result.metrics, ref_rows, float(sc["start"]), SCENARIO_DURATION)

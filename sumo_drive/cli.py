@@ -5,10 +5,11 @@ import sys
 
 from agent.config_files import ConfigError
 from sumo_drive.commands import eval as eval_cmd
-from sumo_drive.commands import dataset, nets, render, run, train
+from sumo_drive.commands import dataset, init_model, nets, render, run, train
 from sumo_drive.commands.common import EXIT_USAGE, Parser
 
-COMMANDS = {"run": run, "nets": nets, "render": render, "eval": eval_cmd, "dataset": dataset, "train": train}
+COMMANDS = {"run": run, "nets": nets, "render": render, "eval": eval_cmd, "dataset": dataset,
+            "init-model": init_model, "train": train}
 
 
 def build_parser() -> Parser:

@@ -23,15 +23,24 @@ def progress_ratio(result, expert) -> float | None:
     return result.metrics.get("route_progress", 0.0) / reference if reference > 0 else None
 
 
+def llm_share(stats: dict | None) -> str:
+    """'7/10' LLM plans driven of all calls ('-' for planners without a language model)."""
+    if not stats:
+        return "-"
+    return f"{stats.get('driven_llm', 0)}/{stats.get('calls', 0)}"
+
+
 def print_summary(rows, console: Console | None = None) -> None:
     """One row per episode: safety events, rule violations, progress, comfort and planner latency."""
     console = console or Console(width=None if sys.stdout.isatty() else 200)
     show_expert = any(expert is not None for _, expert in rows)
+    show_llm = any("planner_stats" in result.metrics for result, _ in rows)
     table = Table(title="sumo-drive episodes", show_lines=False)
     columns = ["network", "route", "seed", "planner", "status", "collisions\n(at fault)", "red\nlights",
                "yellow", "speeding\n(s)", "off-road\n(s)", "wrong way\n(m/1s)", "progress\n(m)"]
     columns += ["vs expert"] if show_expert else []
     columns += ["comfort", "min TTC\n(s)", "plan ms\nmed / p95"]
+    columns += ["LLM plan\ndriven"] if show_llm else []
     for col in columns:
         table.add_column(col, justify="right" if col not in ("network", "route", "planner", "status") else "left")
     for result, expert in rows:
@@ -48,5 +57,6 @@ def print_summary(rows, console: Console | None = None) -> None:
         planner_ms = "-" if t.get("planner_ms_median") is None else \
             f"{t['planner_ms_median']:.1f} / {t['planner_ms_p95']:.1f}"
         cells += [_fmt(m.get("comfortable")), _fmt(m.get("min_ttc"), ".2f"), planner_ms]
+        cells += [llm_share(m.get("planner_stats"))] if show_llm else []
         table.add_row(*cells)
     console.print(table)

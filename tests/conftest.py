@@ -17,3 +17,20 @@ def run_cli(*args: str, env: dict | None = None, timeout: float = 300) -> subpro
 @pytest.fixture
 def cli():
     return run_cli
+
+
+@pytest.fixture(scope="session")
+def tiny_compact_model(tmp_path_factory) -> Path:
+    """An untrained compact model (hidden 32, one layer) for the fixture samples, with its prompts file."""
+    import shutil
+
+    from agent.instruct.settings import load_prompts
+    from agent.llm.compact import CompactShape, build_compact_model
+
+    settings = load_prompts(REPO / "prompts" / "compact.yaml")
+    data = tmp_path_factory.mktemp("compact_data")
+    shutil.copy(REPO / "tests" / "fixtures" / "compact_samples.jsonl", data / "train.jsonl")
+    out = tmp_path_factory.mktemp("compact_model")
+    build_compact_model(data, settings, out, CompactShape(hidden=32, layers=1, heads=2, intermediate=64))
+    shutil.copy(settings.path, out / "prompts.yaml")
+    return out

@@ -10,7 +10,7 @@ from agent.instruct.settings import load_prompts
 from agent.types import Pose
 from eval.dataset import SampleOptions, dedupe_key, episode_samples, expert_futures, split_of
 from tests.conftest import run_cli
-from tests.test_rule_planner import scene
+from tests.synthetic_scenes import scene
 
 S = load_prompts()
 META = {"network": "synthetic", "route": "r", "seed": 0, "split": "train"}

@@ -6,7 +6,7 @@ import pytest
 
 from agent.config_files import ConfigError
 from eval import mining
-from eval.scenarios import Scenario, Suite, load_suite, save_suite
+from eval.scenarios import Scenario, Suite, first_per_type, load_suite, save_suite
 
 
 def test_random_suite_has_ten_of_each_of_at_least_ten_types():
@@ -92,3 +92,13 @@ def test_eval_bad_input_is_one_line_and_exit_2(cli, tmp_path, args, message):
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], result.stderr
+
+
+def test_first_per_type_keeps_the_order_and_n_of_each_type():
+    suite = load_suite("sumo14-random")
+    cut = first_per_type(suite, 2)
+    assert cut.types() == suite.types()
+    assert all(sum(s.type == t for s in cut.scenarios) == min(2, sum(s.type == t for s in suite.scenarios))
+               for t in suite.types())
+    assert list(cut.scenarios) == [s for s in suite.scenarios if s in cut.scenarios]
+    assert cut.name == "sumo14-random-2per-type"

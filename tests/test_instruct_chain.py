@@ -11,7 +11,7 @@ from agent.instruct.chain import (chain_for_plan, collision_notes, final_action,
 from agent.instruct.objects import corrected_category, select_objects
 from agent.instruct.settings import load_prompts
 from agent.types import PLAN_TIMES, TrafficLight
-from tests.test_rule_planner import LANE_W, scene, vehicle
+from tests.synthetic_scenes import LANE_W, scene, vehicle
 
 S = load_prompts()
 

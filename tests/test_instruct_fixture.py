@@ -12,7 +12,7 @@ from agent import geometry
 from agent.instruct.chain import final_action
 from agent.instruct.settings import load_prompts
 from agent.types import RoutePath
-from tests.test_rule_planner import scene
+from tests.synthetic_scenes import scene
 
 FIXTURE = json.loads((Path(__file__).parent / "fixtures" / "final_actions.json").read_text())
 S = load_prompts()

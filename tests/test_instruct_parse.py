@@ -11,7 +11,7 @@ from agent.instruct.parse import parse_output
 from agent.instruct.render import fmt, render_input, render_output, render_trajectory
 from agent.instruct.settings import DIRECTIONS, FINAL_ACTIONS, load_prompts
 from agent.types import PLAN_POSES, TrafficLight
-from tests.test_rule_planner import scene, vehicle
+from tests.synthetic_scenes import scene, vehicle
 
 S = load_prompts()
 V = S.vocabulary

@@ -11,7 +11,7 @@ from agent.instruct.parse import parse_chain
 from agent.instruct.settings import DEFAULT_PROMPTS, PROMPTS_ENV, load_prompts
 from agent.planners import make_planner
 from tests.conftest import run_cli
-from tests.test_rule_planner import scene
+from tests.synthetic_scenes import scene
 
 
 def prompts_at(tmp_path, fraction: float):

@@ -1,8 +1,8 @@
 """LLM text -> chain steps and 16 poses. Never raises on any text: the result says what was wrong.
 
 The trajectory is read from the text after the last `Trajectory:` marker, as [x, y, yaw] groups of plain decimal
-numbers (no `eval`); it is rejected for a missing marker, a wrong count, a non-number, NaN/inf, or a jump no car
-can make (rules.max_step metres or rules.max_yaw_step radians in one 0.5 s step). Chain lines are matched against
+numbers (no `eval`; with `trajectory_format: steps` each group is the move from the pose before); it is rejected
+for a missing marker, a wrong count, a non-number, NaN/inf, or a jump no car can make (rules.max_step metres or rules.max_yaw_step radians in one 0.5 s step). Chain lines are matched against
 the output templates and the vocabulary; a step that does not read back is None.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from agent.geometry import wrap_angle
+from agent.geometry import steps_to_poses, wrap_angle
 from agent.instruct.chain import Chain, CollisionNote
 from agent.instruct.settings import FINAL_ACTIONS, PromptSettings
 from agent.types import PLAN_POSES
@@ -70,6 +70,10 @@ def parse_trajectory(text: str, settings: PromptSettings) -> tuple[np.ndarray | 
     poses = np.array(values)
     if not np.isfinite(poses).all():
         return None, "NaN or infinite value (a number out of range)"
+    if settings.trajectory_format == "steps":
+        if np.abs(poses).max() > 1e6:
+            return None, "a step of more than 1e6 (a number out of range)"
+        poses = steps_to_poses(poses)
     r = settings.rules
     steps = np.linalg.norm(np.diff(np.vstack([[0.0, 0.0], poses[:, :2]]), axis=0), axis=1)
     yaw_steps = np.abs(wrap_angle(np.diff(np.concatenate([[0.0], poses[:, 2]]))))

@@ -49,7 +49,10 @@ def _resampled(line: np.ndarray, n: int, length: float | None = None) -> np.ndar
 
 
 def render_trajectory(poses: np.ndarray, settings: PromptSettings) -> str:
+    """Ego-frame poses as the prompts file writes them (`trajectory_format`: poses, or steps between them)."""
     p = settings.precision
+    if settings.trajectory_format == "steps":
+        poses = geometry.poses_to_steps(poses, (p.trajectory_position, p.trajectory_yaw))
     return fmt_rows(poses, [p.trajectory_position, p.trajectory_position, p.trajectory_yaw])
 
 

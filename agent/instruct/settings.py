@@ -42,6 +42,10 @@ _VOCAB_KEYS = {
     "category": ("vehicle", "truck", "bus", "bicycle", "pedestrian"),
 }
 WHERE_COUNT = 8  # sectors of 45 degrees counter-clockwise from front
+# how the 16 output poses are written: "poses" = [x, y, yaw] in the ego frame (the paper's way); "steps" = each
+# pose as the move from the one before, in that pose's own frame [forward, left, turn] (constant speed and
+# curvature repeat one row, which a small model learns far sooner than growing coordinates)
+TRAJECTORY_FORMATS = ("poses", "steps")
 _INSTRUCTION_FIELDS = {"preliminary_actions", "warning_distance", "critical_distance", "speed_limit_percent",
                        "approaching_margin", "final_actions"}
 
@@ -101,6 +105,7 @@ class PromptSettings:
     input: dict[str, str]
     output: dict[str, str]
     vocabulary: dict[str, Any]
+    trajectory_format: str = "poses"
 
     def final_phrase(self, action: str) -> str:
         """The words of a final-action key (FINAL_ACTIONS)."""
@@ -239,8 +244,12 @@ def parse_settings(data: Any, path: Path) -> PromptSettings:
     inp = _templates(_section(data, "input", path), _INPUT_FIELDS, "input", path, exact=False)
     out = _templates(_section(data, "output", path), _OUTPUT_FIELDS, "output", path, exact=True)
     vocab = _vocabulary(_section(data, "vocabulary", path), path)
+    trajectory_format = data.get("trajectory_format", TRAJECTORY_FORMATS[0])
+    if trajectory_format not in TRAJECTORY_FORMATS:
+        raise ConfigError(f"{path}: 'trajectory_format' must be one of {', '.join(TRAJECTORY_FORMATS)}, "
+                          f"got {trajectory_format!r}")
     settings = PromptSettings(path, rules, objects, precision, texts["template"], texts["system"].strip(),
-                              texts["instructions"].strip(), inp, out, vocab)
+                              texts["instructions"].strip(), inp, out, vocab, trajectory_format)
     settings.instruction()  # every placeholder resolves
     return settings
 

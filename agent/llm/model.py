@@ -22,6 +22,7 @@ from agent.config_files import ConfigError
 ADAPTER_CONFIG = "adapter_config.json"
 ADAPTER_WEIGHTS = "adapter_model.safetensors"
 BASE_IDENTITY = "base_model.json"
+MODEL_PROMPTS = "prompts.yaml"  # the prompts file a model was trained with, kept in its directory
 PICKLE_SUFFIXES = (".bin", ".pt", ".pth", ".ckpt", ".pkl")
 # config keys that describe how a copy was saved or loaded, not which model it is
 _VOLATILE_KEYS = {"_name_or_path", "transformers_version", "dtype", "torch_dtype", "use_cache",

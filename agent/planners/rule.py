@@ -36,6 +36,7 @@ from agent.planners import kinematics as kin
 from agent.types import PLAN_POSES, PLAN_STEP, Plan, RoutePath, Scene, StopLine
 
 VRU_CATEGORIES = ("pedestrian", "bicycle")
+SCORE_KEYS = ("no_collision", "drivable_area", "red_light", "progress", "ttc", "speed_limit", "comfort")
 
 
 @dataclass(frozen=True)
@@ -180,7 +181,11 @@ class RulePlanner:
         self._overtaking = False
 
     # ================================================================ public
-    def plan(self, scene: Scene) -> Plan:
+    def plan(self, scene: Scene, candidate: np.ndarray | None = None) -> Plan:
+        """The best of the planner's own proposals. A `candidate` (PLAN_POSES ego-frame poses from another
+        planner, driven by the follower) is rolled out and scored with the same rules as one more proposal (its
+        progress counts in the normalisation); its scores, and whether it ranks above the winner, go to
+        meta['candidate']. The returned poses are always the planner's own."""
         cfg = self.config
         if scene.time < self._last_time:  # a new episode with the same planner: forget the old one
             self.__init__(cfg, self.prompts)
@@ -225,7 +230,14 @@ class RulePlanner:
 
         a0 = float(ego.accel) if np.isfinite(ego.accel) else 0.0
         sim = self._simulate(refs, lines, line_geo, proj, props, v0, a0, length, width, n_steps, du)
+        own = len(props)
+        if candidate is not None:
+            sim, props = self._with_candidate(sim, props, candidate, refs[0], scene.ego, width, n_steps)
         scores = self._score(scene, refs, fc, sim, props, length, width, n_steps, path_factor)
+        cand_scores = None
+        if candidate is not None:
+            cand_scores = {k: v[own:] for k, v in scores.items()}
+            scores = {k: v[:own] for k, v in scores.items()}
         if scene.time < self._lane_change_until and self._blend_memory is not None:
             # hysteresis: a lane change under way keeps going unless something fails (multipliers) or beats it
             same = np.array([bool(self._blend_memory["lanes"] & set(refs[j].path.lane_ids)) for j in p_path])
@@ -259,8 +271,13 @@ class RulePlanner:
             "overtaking": bool(overtaking),
             "first_infraction_time": float(first_fail[best]) if np.isfinite(first_fail[best]) else None,
         }
-        for key in ("no_collision", "drivable_area", "red_light", "progress", "ttc", "speed_limit", "comfort"):
+        for key in SCORE_KEYS:
             meta[key] = float(scores[key][best])
+        if cand_scores is not None:
+            fail = float(cand_scores["first_fail"][0])
+            meta["candidate"] = {**{key: float(cand_scores[key][0]) for key in SCORE_KEYS + ("score",)},
+                                 "first_infraction_time": fail if math.isfinite(fail) else None,
+                                 "beats_best": bool(cand_scores["rank"][0] > scores["rank"][best])}
         poses = np.asarray(poses, dtype=float)
         chain = render_chain(chain_for_plan(scene, poses, self.prompts), self.prompts)
         return Plan(poses=poses, chain=chain, meta=meta)
@@ -732,6 +749,31 @@ class RulePlanner:
 
         return {"u": U, "v": V, "a": A, "x": at(xs), "y": at(ys), "yaw": at(yaws), "kappa": at(ks)}
 
+    def _with_candidate(self, sim: dict, props: _Proposals, poses: np.ndarray, ref0: _Ref, ego, width: float,
+                        n_steps: int) -> tuple[dict, _Proposals]:
+        """sim and props with one more row: `poses` as the follower would drive them (its spline from the ego's
+        speed and yaw rate), sampled every dt; progress and lane membership measured along paths[0]."""
+        from agent.follower import is_standstill, plan_splines
+
+        t = np.arange(n_steps + 1) * self.config.dt
+        if is_standstill(poses):
+            x = y = yaw = v = np.zeros_like(t)
+        else:
+            xy_s, yaw_s = plan_splines(np.vstack([[0.0, 0.0], poses[:, :2]]), np.concatenate([[0.0], poses[:, 2]]),
+                                       float(ego.speed), float(ego.yaw_rate))
+            (x, y), yaw = xy_s(t).T, yaw_s(t)
+            v = np.hypot(*xy_s(t, 1).T)
+        yaw_rate = np.gradient(yaw, t)
+        u, lat = ref0.line.project(np.stack([x, y], axis=1))
+        lane_w = self._sample_paths([ref0], "width", np.zeros(1, np.intp), u[None])[0]
+        row = {"u": u, "v": v, "a": np.diff(v) / self.config.dt, "x": x, "y": y, "yaw": yaw,
+               "kappa": np.where(v > 0.1, yaw_rate / np.maximum(v, 0.1), 0.0)}
+        sim = {k: np.vstack([sim[k], row[k][None]]) for k in row}
+        sim["lane_ok"] = (np.abs(lat) + 0.5 * width <= 0.5 * lane_w + 0.2)[None]
+        props = _Proposals(*(np.append(getattr(props, f), value) for f, value in
+                             (("line", 0), ("path", 0), ("off", 0.0), ("frac", 0.0), ("blend", 1.0))))
+        return sim, props
+
     def _agent_tensors(self, refs, lines, proj, p_line, p_path, width, n_steps):
         """Leader candidates per step and proposal, (K + 1, P, A): rear/front u, speed along the path, in-corridor."""
         cfg = self.config
@@ -831,6 +873,9 @@ class RulePlanner:
         ex, ey, eyaw = sim["x"][:, k5], sim["y"][:, k5], sim["yaw"][:, k5]
         ev = sim["v"][:, k5]
         first_fail = np.full(n_p, np.inf)
+        single = self._single_lane(refs, props, sim["u"], width)  # (P, K + 1); rows given by sim come last
+        if "lane_ok" in sim:
+            single[n_p - len(sim["lane_ok"]):] = sim["lane_ok"]
 
         # ---- collisions (every collision_step s) and TTC (every 0.5 s) with agents' forecasts, up to
         # collision_horizon; `single_lane`: is the ego inside one lane (the at-fault rule of lateral contacts)
@@ -842,7 +887,7 @@ class RulePlanner:
             kc = np.arange(step, int(round(cfg.collision_horizon / cfg.dt)) + 1, step)
             tc = kc * cfg.dt
             ap, avel = self._agents_at(fc, tc)
-            lane_c = self._single_lane(refs, props, sim["u"][:, kc], width)
+            lane_c = single[:, kc]
             m2 = 2.0 * cfg.collision_margin  # a margin for the follower's tracking error
             coll_t = self._at_fault_overlaps(sim["x"][:, kc], sim["y"][:, kc], sim["yaw"][:, kc], sim["v"][:, kc],
                                              lane_c, ap, al, aw, length + m2, width + m2, tc, 0.0, avel)
@@ -850,7 +895,7 @@ class RulePlanner:
             first_fail = np.minimum(first_fail, coll_t)
             n_c = int(np.sum(t5 <= cfg.collision_horizon + 1e-9))
             ap5, avel5 = fc["poses"][:, 1:n_c + 1], fc["vel"][:, 1:n_c + 1]  # (A, Tc, .) at 0.5 ... horizon
-            lane5 = self._single_lane(refs, props, sim["u"][:, k5[:n_c]], width)
+            lane5 = single[:, k5[:n_c]]
             for probe in cfg.ttc_probes:
                 if probe > cfg.ttc_threshold + 1e-9:
                     continue
@@ -914,7 +959,8 @@ class RulePlanner:
         # prefer the centreline (an offset must buy more than offset_penalty), then the current path; if every
         # proposal fails, the one that fails latest
         tie = cfg.offset_penalty * np.abs(p_off) + 1e-4 * (p_path != 0)
-        if (score > 0).any():
+        own = n_p - len(sim.get("lane_ok", ()))  # the planner's own proposals come first
+        if (score[:own] > 0).any():  # else the own proposal that fails latest (a valid candidate ranks above)
             rank = score - tie
         else:
             rank = np.where(np.isfinite(first_fail), first_fail, 1e3) + 1e-3 * weighted - tie

@@ -57,3 +57,29 @@ def count(name: str):
             raise argparse.ArgumentTypeError(f"{name} must be at least 1, got {text}")
         return value
     return check
+
+
+def add_model_arguments(parser, shield_flag: bool = True) -> None:
+    """The options of the LLM planners (llm, llm-raw, hybrid)."""
+    parser.add_argument("--model", default=None,
+                        help="model directory of the LLM planners (default: the bundled models/sumo-drive-compact)")
+    parser.add_argument("--adapter", default=None, help="LoRA adapter directory applied to --model")
+    if not shield_flag:
+        return
+    parser.add_argument("--no-shield", action="store_true",
+                        help="with --planner llm: drive the model's trajectory even where the shield would replace "
+                             "it (the same as --planner llm-raw)")
+
+
+def planner_name(args) -> str:
+    return "llm-raw" if args.no_shield and args.planner == "llm" else args.planner
+
+
+def planner_from_args(args):
+    """The planner the arguments name (a bad name or model directory is a ConfigError)."""
+    from agent.planners import make_planner
+
+    try:
+        return make_planner(planner_name(args), args.model, args.adapter)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None

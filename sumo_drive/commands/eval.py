@@ -7,7 +7,8 @@ import os
 from pathlib import Path
 
 from agent.config_files import ConfigError
-from sumo_drive.commands.common import count, parse_seeds, positive
+from agent.planners import LLM_PLANNERS, PLANNER_NAMES
+from sumo_drive.commands.common import add_model_arguments, count, parse_seeds, positive
 
 MODE_CHOICES = ("open", "nr", "r", "all")
 
@@ -15,9 +16,13 @@ MODE_CHOICES = ("open", "nr", "r", "all")
 def add_parser(sub) -> None:
     p = sub.add_parser("eval", help="evaluate planners on a scenario suite (OLS / NR-CLS / R-CLS)")
     p.add_argument("--suite", default="smoke", help="suite name in eval/suites/ or a .yaml path (default: smoke)")
-    p.add_argument("--planner", default="rule", help="planner(s), comma-separated: rule, expert, constant")
+    p.add_argument("--planner", default="rule",
+                   help="planner(s), comma-separated: rule, expert, constant, llm, llm-raw, hybrid")
+    add_model_arguments(p, shield_flag=False)
     p.add_argument("--mode", default="all", choices=MODE_CHOICES,
                    help="open (open loop), nr (non-reactive), r (reactive) or all (default)")
+    p.add_argument("--per-type", type=count("--per-type"), default=None,
+                   help="only the first N scenarios of each type in the suite (a quicker, still stratified run)")
     p.add_argument("--workers", type=count("--workers"), default=1, help="parallel jobs (one simulation per process)")
     p.add_argument("--out", type=Path, default=None, help="run folder: results.jsonl, logs, reports")
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool or Ray")
@@ -33,7 +38,6 @@ def add_parser(sub) -> None:
 
 
 def _planners(text: str) -> tuple[str, ...]:
-    from agent.planners import PLANNER_NAMES
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     for n in names or ("",):
         if n not in PLANNER_NAMES:
@@ -97,13 +101,19 @@ def main(args) -> int:
             print(f"{name}: {len(suite.scenarios)} scenarios, {len(suite.types())} types")
         return 0
     from eval.runner import MODES, Batch, run_batch
-    from eval.scenarios import load_suite
+    from eval.scenarios import first_per_type, load_suite
     suite = load_suite(args.suite)
+    if args.per_type is not None:
+        suite = first_per_type(suite, args.per_type)
     planners = _planners(args.planner)
+    if any(p in LLM_PLANNERS for p in planners):
+        from agent.llm.model import check_model_dir
+        from agent.planners.llm import DEFAULT_MODEL
+        check_model_dir(args.model or DEFAULT_MODEL)
     out = _writable(args.out)
     modes = MODES if args.mode == "all" else (args.mode,)
     batch = Batch(suite, planners, modes, out, workers=args.workers, backend=args.backend, address=args.address,
-                  timeout=args.timeout)
+                  timeout=args.timeout, model=args.model, adapter=args.adapter)
     with _Bar(args.quiet) as bar:
         records = run_batch(batch, bar)
     from eval.results import RESULTS_FILE, read_results

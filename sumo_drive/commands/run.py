@@ -6,7 +6,7 @@ from pathlib import Path
 
 from agent.config_files import ConfigError
 from agent.networks import AUTO_ROUTE, bundled_networks, resolve_network, resolve_route
-from sumo_drive.commands.common import parse_seeds, positive
+from sumo_drive.commands.common import add_model_arguments, parse_seeds, planner_from_args, positive
 
 
 def add_parser(sub) -> None:
@@ -15,7 +15,8 @@ def add_parser(sub) -> None:
                      help="bundled network name, 'all', or a path to any .sumocfg (default: intersection)")
     run.add_argument("--route", default=None,
                      help="ego route name, 'all', or 'auto' (pick one from the scenario's demand); default: first")
-    run.add_argument("--planner", default="rule", help="rule | expert | constant (default: rule)")
+    run.add_argument("--planner", default="rule", help="rule | expert | constant | llm | hybrid (default: rule)")
+    add_model_arguments(run)
     run.add_argument("--seed", "--seeds", dest="seed", default="0", help="seed, range (0-2) or list (0,1,2)")
     run.add_argument("--duration", type=positive("--duration"), default=60.0, help="seconds of planner control")
     run.add_argument("--warmup", type=positive("--warmup"), default=3.0, help="seconds SUMO drives the ego first")
@@ -56,16 +57,13 @@ def main(args) -> int:
     from sumo_drive.summary import print_summary
 
     seeds = parse_seeds(args.seed)
-    try:
-        make_planner(args.planner)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
     pairs = _episodes(args)
     if args.render is not None:
         from eval.animate import ANIMATION_FORMATS, LiveRender, check_output
         check_output(args.render)
         if args.render.suffix.lower() not in ANIMATION_FORMATS:
             raise ConfigError(f"--render {args.render}: expected {' or '.join(ANIMATION_FORMATS)}")
+    planner = planner_from_args(args)
     rows = []
     for net, route in pairs:
         for seed in seeds:
@@ -89,7 +87,7 @@ def main(args) -> int:
                 live = LiveRender(path, net_file_of(net.sumocfg), title)
             try:
                 observers = tuple(o for o in (JsonlEpisodeLog(log) if log else None, live) if o is not None)
-                result = Episode(config, make_planner(args.planner), observers).run()
+                result = Episode(config, planner, observers).run()
             finally:
                 if log:
                     log.close()

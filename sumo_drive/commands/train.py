@@ -4,6 +4,8 @@ Several GPUs: `accelerate launch --multi_gpu --num_processes N -m sumo_drive.cli
 """
 from __future__ import annotations
 
+import argparse
+import shutil
 import sys
 from pathlib import Path
 
@@ -24,6 +26,8 @@ def add_parser(sub) -> None:
     p.add_argument("--rank", type=count("--rank"), default=16, help="LoRA rank; alpha = rank (default: 16)")
     p.add_argument("--bias-norm", action="store_true", help="also train biases and norm weights")
     p.add_argument("--epochs", type=count("--epochs"), default=4, help="epochs, the first one warm-up (default: 4)")
+    p.add_argument("--warmup-epochs", type=_non_negative, default=1.0,
+                   help="epochs of linear learning-rate warm-up (default: 1)")
     p.add_argument("--max-steps", type=count("--max-steps"), default=None,
                    help="optimizer steps at most; the schedule shrinks to fit")
     p.add_argument("--lr", type=positive("--lr"), default=5e-5, help="peak learning rate (default: 5e-5)")
@@ -42,6 +46,7 @@ def add_parser(sub) -> None:
 def main(args) -> int:
     from agent.instruct.settings import load_prompts
     from agent.llm.train import TrainSettings, train
+    from agent.llm.model import MODEL_PROMPTS
 
     prompts = load_prompts(args.prompts)
     base = args.base
@@ -49,7 +54,8 @@ def main(args) -> int:
         from agent.llm.smollm2 import smollm2_dir
         base = smollm2_dir()
     settings = TrainSettings(full=args.full, rank=args.rank, bias_norm=args.bias_norm, lr=args.lr,
-                             min_lr=args.min_lr, epochs=args.epochs, max_steps=args.max_steps,
+                             min_lr=args.min_lr, epochs=args.epochs, warmup_epochs=args.warmup_epochs,
+                             max_steps=args.max_steps,
                              grad_accum=args.grad_accum, batch_size=args.batch_size,
                              checkpoint_every=args.checkpoint_every, precision=args.precision, seed=args.seed)
 
@@ -64,7 +70,18 @@ def main(args) -> int:
         losses = ", ".join(f"{v:.3f}" for v in result.validation_losses)
         print(f"wrote {result.out} ({result.steps} steps, train loss {result.train_loss:.3f}, validation loss per "
               f"epoch {losses or 'none'}, {result.tokens_per_s:,.0f} tokens/s)", file=sys.stderr)
+    shutil.copy(prompts.path, Path(result.out) / MODEL_PROMPTS)  # the planner renders with the same file
     return 0
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--warmup-epochs '{text}' is not a number") from None
+    if not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"--warmup-epochs must be a finite number >= 0, got {text}")
+    return value
 
 
 class _Display:
@@ -73,9 +90,10 @@ class _Display:
     def __enter__(self):
         from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+        console = Console(stderr=True)
         self.progress = Progress(TextColumn("training"), BarColumn(), MofNCompleteColumn(),
                                  TextColumn("{task.fields[status]}"), TimeRemainingColumn(),
-                                 console=Console(stderr=True), transient=True)
+                                 console=console, transient=True, disable=not console.is_terminal)
         self.progress.__enter__()
         self.task = None
         return self

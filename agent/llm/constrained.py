@@ -1,0 +1,146 @@
+"""Greedy decoding of a chain followed by a grammar-constrained trajectory, for tokenizers with one token per number.
+
+The chain is generated freely until the output's trajectory marker (e.g. `Trajectory:`). From there the text can
+only be `[[p,p,y],[p,p,y],...]]` with PLAN_POSES groups: the brackets and commas are forced (and fed to the model
+together with the number before them, one forward pass per number), and each number is the best-scoring token
+among the numbers of the right precision and range (positions at `trajectory_position` decimals, steps within
+`rules.max_step` / sqrt(2), yaws at `trajectory_yaw` decimals within `rules.max_yaw_step` (steps) or pi (poses)).
+So every answer has exactly PLAN_POSES well-formed poses, in 48 forward passes instead of about 100.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass
+
+import torch
+from transformers import DynamicCache
+
+from agent.instruct.settings import PromptSettings
+from agent.llm.generate import Generation
+from agent.llm.model import LanguageModel
+from agent.llm.numeric_tokenizer import is_number
+from agent.types import PLAN_POSES
+
+OPEN, SEP, NEXT, CLOSE = "[[", ",", "],[", "]]"
+
+
+def _decimals(piece: str) -> int:
+    return len(piece.split(".", 1)[1]) if "." in piece else 0
+
+
+class PoseGrammar:
+    """The token ids the trajectory may use, from the tokenizer's vocabulary and the prompts file."""
+
+    def __init__(self, tokenizer, settings: PromptSettings):
+        vocab = tokenizer.get_vocab()
+        missing = [p for p in (OPEN, SEP, NEXT, CLOSE, "\n") if p not in vocab]
+        if missing:
+            raise ValueError(f"the tokenizer has no token {missing[0]!r}: constrained decoding needs one token "
+                             f"per number and bracket group")
+        self.open, self.sep, self.next, self.close = (vocab[p] for p in (OPEN, SEP, NEXT, CLOSE))
+        self.newline = vocab["\n"]
+        p, r = settings.precision, settings.rules
+        yaw_max = r.max_yaw_step if settings.trajectory_format == "steps" else math.pi
+        numbers = [(piece, i) for piece, i in vocab.items() if is_number(piece)]
+        # both coordinates within max_step / sqrt(2): no step the parser would reject as a jump
+        reach = r.max_step / math.sqrt(2) if settings.trajectory_format == "steps" else 10 * r.max_step
+        self.position_ids = torch.tensor(sorted(i for piece, i in numbers if _decimals(piece) == p.trajectory_position
+                                                and abs(float(piece)) <= reach))
+        self.yaw_ids = torch.tensor(sorted(i for piece, i in numbers if _decimals(piece) == p.trajectory_yaw
+                                           and abs(float(piece)) <= yaw_max + 1e-9))
+        if not len(self.position_ids) or not len(self.yaw_ids):
+            raise ValueError("the tokenizer has no number tokens at the trajectory's precision")
+        marker = tokenizer(settings.output["trajectory"], add_special_tokens=False)["input_ids"]
+        self.marker = list(marker)
+
+    @staticmethod
+    def supports(tokenizer) -> bool:
+        """Whether the tokenizer has the bracket-group and number tokens the grammar needs."""
+        vocab = tokenizer.get_vocab()
+        return all(p in vocab for p in (OPEN, SEP, NEXT, CLOSE)) and any(is_number(p) for p in vocab)
+
+    def slots(self):
+        """('token', id) for forced tokens and ('position' | 'yaw', None) for numbers, in order."""
+        yield "token", self.newline
+        for k in range(PLAN_POSES):
+            yield "token", self.open if k == 0 else self.next
+            yield "position", None
+            yield "token", self.sep
+            yield "position", None
+            yield "token", self.sep
+            yield "yaw", None
+        yield "token", self.close
+
+
+@dataclass
+class _State:
+    cache: DynamicCache
+    pending: list[int]
+
+
+class ConstrainedDecoder:
+    """Greedy chain + constrained trajectory for one model; `prefix` (the instruction) is cached once."""
+
+    def __init__(self, lm: LanguageModel, settings: PromptSettings, prefix: str = "", max_chain_tokens: int = 160):
+        self.lm = lm
+        self.grammar = PoseGrammar(lm.tokenizer, settings)
+        self.max_chain_tokens = max_chain_tokens
+        self.eos = lm.tokenizer.eos_token_id
+        self.prefix_ids = self._encode(prefix) if prefix else []
+        self.prefix_cache = None
+        if self.prefix_ids:
+            cache = DynamicCache(config=lm.model.config)
+            with torch.no_grad():
+                lm.model(input_ids=torch.tensor([self.prefix_ids], device=lm.device), cache=cache, use_cache=True)
+            self.prefix_cache = cache
+
+    def _encode(self, text: str) -> list[int]:
+        return self.lm.tokenizer(text, add_special_tokens=True)["input_ids"]
+
+    def _step(self, state: _State) -> torch.Tensor:
+        """Feed the pending tokens; the next-token scores."""
+        ids = torch.tensor([state.pending], device=self.lm.device)
+        out = self.lm.model(input_ids=ids, cache=state.cache, use_cache=True, logits_to_keep=1)
+        state.pending = []
+        return out.logits[0, -1].float()
+
+    @torch.no_grad()
+    def generate(self, prompt: str) -> Generation:
+        """The answer to one prompt (which must start with the cached prefix)."""
+        start = time.perf_counter()
+        ids = self._encode(prompt)
+        p = len(self.prefix_ids)
+        if ids[:p] != self.prefix_ids:
+            raise ValueError("prompt does not start with the token ids of the cached prefix")
+        if self.prefix_cache is not None:
+            state = _State(copy.deepcopy(self.prefix_cache), ids[p:])
+        else:
+            state = _State(DynamicCache(config=self.lm.model.config), ids)
+        out: list[int] = []
+        marker, n = self.grammar.marker, len(self.grammar.marker)
+        finish = "length"
+        while len(out) < self.max_chain_tokens:
+            token = int(self._step(state).argmax())
+            out.append(token)
+            state.pending = [token]
+            if token == self.eos:
+                finish = "eos"
+                break
+            if out[-n:] == marker:
+                finish = "stop"
+                break
+        if finish == "stop":
+            for kind, token in self.grammar.slots():
+                if kind == "token":
+                    state.pending.append(token)
+                    out.append(token)
+                    continue
+                allowed = self.grammar.position_ids if kind == "position" else self.grammar.yaw_ids
+                scores = self._step(state)
+                token = int(allowed[scores[allowed].argmax()])
+                out.append(token)
+                state.pending = [token]
+        text = self.lm.tokenizer.decode(out, skip_special_tokens=True)
+        return Generation(text, len(ids), len(out), time.perf_counter() - start, finish)
