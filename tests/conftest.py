@@ -34,3 +34,13 @@ def tiny_compact_model(tmp_path_factory) -> Path:
     build_compact_model(data, settings, out, CompactShape(hidden=32, layers=1, heads=2, intermediate=64))
     shutil.copy(settings.path, out / "prompts.yaml")
     return out
+
+
+@pytest.fixture(scope="session")
+def tiny_base(tmp_path_factory) -> Path:
+    """A tiny random Llama with a byte-level BPE tokenizer (tests/tiny_models.py)."""
+    pytest.importorskip("transformers")
+    pytest.importorskip("peft")
+    from tests.tiny_models import model_dir
+
+    return model_dir(tmp_path_factory.mktemp("tiny_base"))

@@ -6,7 +6,6 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("peft")
 
-from test_llm_tiny import tiny_base  # noqa: E402,F401
 
 from agent.llm.generate import Generator  # noqa: E402
 from agent.llm.model import load_model  # noqa: E402

@@ -9,7 +9,7 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("peft")
 
-from test_llm_tiny import model_dir, tiny_base  # noqa: E402,F401
+from tests.tiny_models import model_dir  # noqa: E402
 
 from agent.llm.model import ModelError, choose_dtype, load_model, save_adapter  # noqa: E402
 from agent.llm.train import add_lora  # noqa: E402

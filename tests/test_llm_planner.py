@@ -8,12 +8,12 @@ from agent.instruct.render import render_output
 from agent.llm.generate import Generation
 from agent.planners.rule import RulePlanner, RulePlannerConfig
 from agent.types import PLAN_TIMES
-from tests.synthetic_scenes import path, scene, vehicle
+from tests.synthetic_scenes import scene, vehicle
 
 pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
-from agent.planners.llm import LLMPlanner, kinematic_violation, stop_poses  # noqa: E402
+from agent.planners.llm import LLMPlanner, kinematic_violation, reason_kind, stop_poses  # noqa: E402
 
 
 class Answer:
@@ -75,6 +75,7 @@ def test_the_shield_replaces_an_unsafe_trajectory(planner, case, reason):
     plan = p.plan(sc)
     assert plan.meta["driven"] == "rule"
     assert plan.meta["llm_reason"].startswith(reason), plan.meta["llm_reason"]
+    assert p.stats()["rejected_" + reason_kind(reason)] == 1  # counted by kind, not by value
     raw = planner(poses, mode="raw").plan(sc)
     assert raw.meta["driven"] == "llm" and np.allclose(raw.poses, plan.poses) is False
 

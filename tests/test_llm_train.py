@@ -8,7 +8,7 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("peft")
 
-from test_llm_tiny import tiny_base, write_data  # noqa: E402,F401
+from tests.tiny_models import write_data  # noqa: E402
 
 import agent.llm.train as training  # noqa: E402
 from agent.llm.model import load_model  # noqa: E402

@@ -11,6 +11,7 @@ Each call's prompt/generated tokens, latency, parse result and decision go to Pl
 """
 from __future__ import annotations
 
+import re
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,6 +71,14 @@ def stop_poses(speed: float, decel: float = STOP_DECEL) -> np.ndarray:
     poses = np.zeros((len(PLAN_TIMES), 3))
     poses[:, 0] = speed * t - 0.5 * decel * t * t
     return poses
+
+
+def reason_kind(reason: str) -> str:
+    """'acceleration 5.1 m/s^2 above 4' -> 'acceleration'; 'unparsable: ...' -> 'unparsable' (for counting)."""
+    words = re.match(r"[A-Za-z -]*", reason.split(":")[0]).group().split()
+    while words and words[-1] in ("at", "from"):
+        words.pop()
+    return "_".join(words).replace("-", "_") or "other"
 
 
 def shield_reason(candidate: dict) -> str | None:
@@ -168,7 +177,7 @@ class LLMPlanner:
         self.counts["calls"] += 1
         self.counts["driven_llm" if use_llm else "driven_rule"] += 1
         if reason is not None:
-            self.counts["rejected_" + reason.split(":")[0].split(" at ")[0].replace(" ", "_")] += 1
+            self.counts["rejected_" + reason_kind(reason)] += 1
         chain_text = gen.text.rsplit(self.settings.output["trajectory"], 1)[0].strip()
         meta = {"planner": self.name, "driven": "llm" if use_llm else "rule", "llm_reason": reason or "ok",
                 "prompt_tokens": gen.prompt_tokens, "generated_tokens": gen.generated_tokens,

@@ -2,6 +2,7 @@
 report nuPlan-style scores; compare runs; regenerate the frozen suites."""
 from __future__ import annotations
 
+import argparse
 import importlib.util
 import os
 from pathlib import Path
@@ -19,8 +20,8 @@ def add_parser(sub) -> None:
     p.add_argument("--planner", default="rule",
                    help="planner(s), comma-separated: rule, expert, constant, llm, llm-raw, hybrid")
     add_model_arguments(p, shield_flag=False)
-    p.add_argument("--mode", default="all", choices=MODE_CHOICES,
-                   help="open (open loop), nr (non-reactive), r (reactive) or all (default)")
+    p.add_argument("--mode", default="all", type=_modes,
+                   help="open (open loop), nr (non-reactive), r (reactive), a list like nr,r, or all (default)")
     p.add_argument("--per-type", type=count("--per-type"), default=None,
                    help="only the first N scenarios of each type in the suite (a quicker, still stratified run)")
     p.add_argument("--workers", type=count("--workers"), default=1, help="parallel jobs (one simulation per process)")
@@ -35,6 +36,15 @@ def add_parser(sub) -> None:
                    help="regenerate eval/suites/ (mining runs, rule-planner runs for sumo14-hard) under --out")
     p.add_argument("--seeds", default="0-9", help="seeds mined by --build-suites (default 0-9)")
     p.add_argument("--no-hard", action="store_true", help="with --build-suites: leave sumo14-hard.yaml as it is")
+
+
+def _modes(text: str) -> tuple[str, ...]:
+    """'all' or a comma-separated list of open, nr, r."""
+    names = ("open", "nr", "r") if text == "all" else tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names or ("",) if n not in MODE_CHOICES[:3]]
+    if bad:
+        raise argparse.ArgumentTypeError(f"unknown mode '{bad[0]}' (choose from open, nr, r, all or a list)")
+    return names
 
 
 def _planners(text: str) -> tuple[str, ...]:
@@ -111,7 +121,7 @@ def main(args) -> int:
         from agent.planners.llm import DEFAULT_MODEL
         check_model_dir(args.model or DEFAULT_MODEL)
     out = _writable(args.out)
-    modes = MODES if args.mode == "all" else (args.mode,)
+    modes = tuple(m for m in MODES if m in args.mode)
     batch = Batch(suite, planners, modes, out, workers=args.workers, backend=args.backend, address=args.address,
                   timeout=args.timeout, model=args.model, adapter=args.adapter)
     with _Bar(args.quiet) as bar:
