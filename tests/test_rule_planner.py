@@ -134,10 +134,19 @@ def test_no_lane_change_into_car_alongside():
 
 
 def test_no_lane_change_without_need():
+    near_limit = vehicle("lead", 25.0, 0.0, vx=13.0)
+    p = RulePlanner().plan(scene(speed=13.0, agents=[near_limit]))
+    assert np.abs(p.poses[:, 1]).max() < 0.6
+    assert not overlaps_agent(p, near_limit)
+
+
+def test_passes_a_slow_leader_in_a_free_lane():
     slow = vehicle("slow", 25.0, 0.0, vx=5.0)
     p = RulePlanner().plan(scene(speed=10.0, agents=[slow]))
-    assert np.abs(p.poses[:, 1]).max() < 0.6
+    assert p.meta["lane_change"] and abs(p.poses[-1, 1] - LANE_W) < 0.3
     assert not overlaps_agent(p, slow)
+    stay = RulePlanner().plan(scene(speed=10.0, agents=[slow], left=False))
+    assert np.abs(stay.poses[:, 1]).max() < 0.6 and not overlaps_agent(stay, slow)
 
 
 def test_emergency_brake_on_cut_in():
@@ -158,7 +167,7 @@ def test_rear_vehicle_faster_is_ignored():
 def test_agents_on_a_path_not_in_use():
     """Adjacent paths are scored only when a lane change is allowed; their agents must not confuse the others."""
     s = scene(speed=10.0, agents=[vehicle(f"r{i}", 10.0 * i - 20.0, -LANE_W, vx=9.0) for i in range(6)]
-              + [vehicle("lead", 40.0, 0.0, vx=9.0)])
+              + [vehicle("lead", 40.0, 0.0, vx=13.0)])  # not slow: no reason to look at other lanes
     right = path(-LANE_W, 300.0, -1)
     s = Scene(**{**{f: getattr(s, f) for f in s.__dataclass_fields__}, "paths": s.paths + (right,)})
     p = RulePlanner().plan(s)

@@ -120,6 +120,9 @@ class RulePlannerConfig:
     slow_leader_fraction: float = 0.6  # a leader below this fraction of the limit holds the ego up...
     slow_leader_gap: float = 50.0  # m: ...when it is at most this far ahead (and not queueing for a light)
     blocked_speed: float = 0.5  # m/s: ego and leader count as stopped below this
+    discretionary_fraction: float = 0.9  # a leader within slow_leader_gap below this fraction of the limit...
+    discretionary_factor: float = 0.97  # ...opens the other lanes at this score factor: a lane change must beat
+    # staying by 3 % (MOBIL's threshold, in score)
     blocked_signal_distance: float = 80.0  # m: a red/yellow line this far beyond the leader means a queue
     queue_gap: float = 12.0  # m: another stopped vehicle this close ahead of the leader means a queue
     blocked_blend_distance: float = 12.0  # m: the (shorter) blend of a lane change out of such a block
@@ -625,7 +628,21 @@ class RulePlanner:
             (committed and self._overtaking)
         if need or committed or overtake:
             allowed += others
+        elif self._slow_leader(scene, refs[0], proj[0], length):
+            allowed += others
+            factor[others] *= cfg.discretionary_factor
         return allowed, factor, overtake
+
+    def _slow_leader(self, scene, ref0: _Ref, pr: dict, length: float) -> bool:
+        """A moving vehicle ahead in the ego's lane, within slow_leader_gap, below discretionary_fraction of the
+        limit (a queue or not): other lanes may then be worth changing to. (A stopped one is _update_blocked's.)"""
+        leader = self._leader(scene, ref0, pr, length)
+        if leader is None:
+            return False
+        lead, gap = leader
+        cfg = self.config
+        return gap < cfg.slow_leader_gap and \
+            cfg.blocked_speed <= float(pr["vk"][lead, 0]) < cfg.discretionary_fraction * scene.speed_limit
 
     def _leader(self, scene, ref0: _Ref, pr: dict, length: float) -> tuple[int, float] | None:
         """The nearest vehicle ahead in the ego's lane on path 0: (index into pr, bumper gap in m), or None."""
