@@ -1,6 +1,9 @@
 """The LLM planner's decisions: shield, raw and hybrid, on synthetic scenes with a stubbed model answer."""
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -14,6 +17,9 @@ pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
 from agent.planners.llm import LLMPlanner, kinematic_violation, reason_kind, stop_poses  # noqa: E402
+
+
+FIXTURE = Path(__file__).parent / "fixtures" / "compact_samples.jsonl"
 
 
 class Answer:
@@ -103,3 +109,17 @@ def test_kinematic_limits():
     turn = straight(10.0)
     turn[:, 2] = 2.0 * PLAN_TIMES  # 2 rad/s
     assert "yaw rate" in kinematic_violation(turn, 10.0, 0.0) or "lateral" in kinematic_violation(turn, 10.0, 0.0)
+
+
+def test_the_bundled_model_answers_with_a_chain_and_a_trajectory():
+    """On a real frame (a fixture sample of the compact dataset) the model writes the chain, then 16 steps."""
+    from agent.instruct.parse import parse_output
+    from agent.planners.llm import DEFAULT_MODEL
+
+    p = LLMPlanner(DEFAULT_MODEL)
+    row = json.loads(FIXTURE.read_text().splitlines()[0])
+    gen = p.decoder.generate(p.settings.prompt(row["instruction"], row["input"]))
+    assert gen.finish == "stop" and gen.prompt_tokens > 100
+    got, expert = parse_output(gen.text, p.settings), parse_output(row["output"], p.settings)
+    assert got.ok and got.chain.preliminary == "straight" and got.chain.light == "unknown"
+    assert np.abs(got.poses[:, :2] - expert.poses[:, :2]).max() < 5.0  # cruising at 13.9 m/s, as the expert
