@@ -18,7 +18,7 @@ import torch
 from transformers import DynamicCache
 
 from agent.instruct.settings import PromptSettings
-from agent.llm.generate import Generation
+from agent.llm.generate import Generation, encode, prefix_cache
 from agent.llm.model import LanguageModel
 from agent.llm.numeric_tokenizer import is_number
 from agent.types import PLAN_POSES
@@ -88,16 +88,8 @@ class ConstrainedDecoder:
         self.grammar = PoseGrammar(lm.tokenizer, settings)
         self.max_chain_tokens = max_chain_tokens
         self.eos = lm.tokenizer.eos_token_id
-        self.prefix_ids = self._encode(prefix) if prefix else []
-        self.prefix_cache = None
-        if self.prefix_ids:
-            cache = DynamicCache(config=lm.model.config)
-            with torch.no_grad():
-                lm.model(input_ids=torch.tensor([self.prefix_ids], device=lm.device), cache=cache, use_cache=True)
-            self.prefix_cache = cache
-
-    def _encode(self, text: str) -> list[int]:
-        return self.lm.tokenizer(text, add_special_tokens=True)["input_ids"]
+        self.prefix_ids = encode(lm, prefix) if prefix else []
+        self.prefix_cache = prefix_cache(lm, self.prefix_ids) if self.prefix_ids else None
 
     def _step(self, state: _State) -> torch.Tensor:
         """Feed the pending tokens; the next-token scores."""
@@ -110,7 +102,7 @@ class ConstrainedDecoder:
     def generate(self, prompt: str) -> Generation:
         """The answer to one prompt (which must start with the cached prefix)."""
         start = time.perf_counter()
-        ids = self._encode(prompt)
+        ids = encode(self.lm, prompt)
         p = len(self.prefix_ids)
         if ids[:p] != self.prefix_ids:
             raise ValueError("prompt does not start with the token ids of the cached prefix")

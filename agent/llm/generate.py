@@ -66,6 +66,19 @@ class _Hook(LogitsProcessor):
         return self.hook(input_ids[:, self.prompt_length:], scores)
 
 
+def encode(lm: LanguageModel, text: str) -> list[int]:
+    """Token ids of a prompt as generation sees it (with the tokenizer's BOS)."""
+    return lm.tokenizer(text, add_special_tokens=True)["input_ids"]
+
+
+def prefix_cache(lm: LanguageModel, ids: list[int]) -> DynamicCache:
+    """The key/value cache of a constant prompt prefix (deep-copy it per call: generation extends it)."""
+    cache = DynamicCache(config=lm.model.config)
+    with torch.no_grad():
+        lm.model(input_ids=torch.tensor([ids], device=lm.device), cache=cache, use_cache=True)
+    return cache
+
+
 class Generator:
     """Generates continuations of prompts with one loaded model; `prefix` is the constant start of every prompt."""
 
@@ -79,14 +92,11 @@ class Generator:
         self.prefix_ids: list[int] = []
         self.prefix_cache: DynamicCache | None = None
         if prefix:
-            self.prefix_ids = self._encode(prefix)
-            cache = DynamicCache(config=lm.model.config)
-            with torch.no_grad():
-                lm.model(input_ids=torch.tensor([self.prefix_ids], device=lm.device), cache=cache, use_cache=True)
-            self.prefix_cache = cache
+            self.prefix_ids = encode(lm, prefix)
+            self.prefix_cache = prefix_cache(lm, self.prefix_ids)
 
     def _encode(self, text: str) -> list[int]:
-        return self.lm.tokenizer(text, add_special_tokens=True)["input_ids"]
+        return encode(self.lm, text)
 
     def generate(self, prompts: str | Sequence[str], *, max_new_tokens: int = 512, stop: Stop | None = None,
                  temperature: float = 0.0, top_p: float = TOP_P,
