@@ -4,7 +4,8 @@
 
 Everything after `--` goes to `sumo-drive eval` (with `--out`). Every `--every` seconds the RSS of the batch process
 and of each live worker is read from /proc; the report gives the batch process at start and end, each worker's
-RSS after its first and its last task (a worker serves up to 25 tasks), and the largest total, as JSON.
+RSS after its first and its last task (a worker serves up to 25 tasks), and the largest total, as JSON. The batch
+process's "start" is its RSS when the first episode's result is written (before that it is still importing).
 """
 from __future__ import annotations
 
@@ -26,6 +27,13 @@ def rss_mb(pid: int) -> float | None:
     return None
 
 
+def episode_count(results: Path) -> int:
+    """Episode lines in a results file (0 when there is none yet)."""
+    if not results.is_file():
+        return 0
+    return sum('"kind": "episode"' in line for line in results.read_text().splitlines())
+
+
 def children(pid: int) -> list[int]:
     try:
         return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
@@ -43,10 +51,12 @@ def main() -> int:
     cmd = [sys.executable, "-m", "sumo_drive.cli", "eval", "--out", str(args.out), "--quiet", *extra]
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
+    results = args.out / "results.jsonl"
+    before = episode_count(results)
     parent, workers, peak = [], {}, 0.0
     while proc.poll() is None:
         own = rss_mb(proc.pid)
-        if own is not None:
+        if own is not None and episode_count(results) > before:
             parent.append(own)
         total = own or 0.0
         for child in children(proc.pid):
@@ -57,8 +67,7 @@ def main() -> int:
             workers.setdefault(child, []).append(mb)
         peak = max(peak, total)
         time.sleep(args.every)
-    done = sum(1 for line in (args.out / "results.jsonl").read_text().splitlines()
-               if '"kind": "episode"' in line) if (args.out / "results.jsonl").is_file() else 0
+    done = episode_count(results)
     long_lived = [v for v in workers.values() if len(v) >= 10]
     report = {
         "command": " ".join(cmd[2:]), "exit_code": proc.returncode, "wall_s": round(time.perf_counter() - start, 1),
