@@ -75,7 +75,7 @@ def test_lane_changes_come_from_the_lane_samples():
 BAD_INPUT = [
     (["eval", "--suite", "nosuch", "--out", "{tmp}/o"], "unknown suite 'nosuch'"),
     (["eval", "--suite", "smoke", "--planner", "teleporter", "--out", "{tmp}/o"], "unknown planner 'teleporter'"),
-    (["eval", "--suite", "smoke", "--mode", "sideways", "--out", "{tmp}/o"], "invalid choice: 'sideways'"),
+    (["eval", "--suite", "smoke", "--mode", "sideways", "--out", "{tmp}/o"], "unknown mode 'sideways'"),
     (["eval", "--suite", "smoke", "--workers", "0", "--out", "{tmp}/o"], "--workers must be at least 1"),
     (["eval", "--suite", "smoke", "--workers", "two", "--out", "{tmp}/o"], "--workers 'two' is not an integer"),
     (["eval", "--suite", "smoke", "--out", "{tmp}/afile/o"], "not writable"),
