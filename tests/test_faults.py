@@ -38,3 +38,63 @@ def test_a_planner_exception_ends_the_episode_with_partial_metrics_and_log(tmp_p
     assert metrics["status"] == "error" and metrics["steps"] == 20  # four plans of 0.5 s each were driven
     assert "collisions" in metrics  # the monitors' partial summary is kept
     assert len((tmp_path / "log.jsonl").read_text().splitlines()) == 20
+
+
+def _run_with_step_hook(tmp_path, monkeypatch, hook=lambda simulation: None, after_step=None):
+    """Drive 20 s with the rule planner; `hook(simulation)` runs once before the step after its 6th plan (3 s),
+    `after_step(simulation)` once after a step after its 7th."""
+    from agent import sim as sim_module
+    from agent.planners.rule import RulePlanner
+
+    class Counting(RulePlanner):
+        calls = 0
+
+        def plan(self, scene):
+            Counting.calls += 1
+            return super().plan(scene)
+
+    original, done = sim_module.Simulation.step, []
+
+    def step(self):
+        if Counting.calls == 6 and not done:
+            done.append(True)
+            hook(self)  # a broken simulator: the step itself fails
+        original(self)
+        if Counting.calls == 7 and len(done) == 1 and after_step:
+            done.append(True)
+            after_step(self)  # SUMO removes the ego during this step
+
+    monkeypatch.setattr(sim_module.Simulation, "step", step)
+    net = resolve_network("intersection")
+    config = EpisodeConfig(net, resolve_route(net, "north_straight"), seed=0, duration=20.0)
+    with open(tmp_path / "log.jsonl", "w") as log:
+        result = Episode(config, Counting(), (JsonlEpisodeLog(log),)).run()
+    write_outputs(result, tmp_path)
+    return result, json.loads((tmp_path / "metrics.json").read_text())
+
+
+def test_the_ego_removed_by_sumo_ends_the_episode_as_ego_lost(tmp_path, monkeypatch):
+    from agent.sim import EGO_ID
+
+    def remove(simulation):
+        simulation._sim.vehicle.remove(EGO_ID)
+
+    result, metrics = _run_with_step_hook(tmp_path, monkeypatch, after_step=remove)
+    assert result.status == "ego_lost" and "removed or teleported the ego" in result.reason, result.reason
+    assert 0 < metrics["steps"] < 200 and "collisions" in metrics
+    # one line per step with the ego; the step in which SUMO removed it has no frame
+    assert len((tmp_path / "log.jsonl").read_text().splitlines()) == metrics["steps"] - 1
+
+
+def test_a_libsumo_failure_mid_episode_ends_it_with_a_reason_and_partial_metrics(tmp_path, monkeypatch):
+    def fail(simulation):
+        def broken():
+            raise RuntimeError("connection lost")  # what libsumo raises is replaced by the adapter's error
+        monkeypatch.setattr(simulation, "_sim", type("Broken", (), {"simulationStep": staticmethod(broken),
+                                                                    "simulation": simulation._sim.simulation,
+                                                                    "close": simulation._sim.close})())
+
+    result, metrics = _run_with_step_hook(tmp_path, monkeypatch, fail)
+    assert result.status == "error" and result.reason.startswith("simulation step failed at t=")
+    assert "connection lost" in result.reason
+    assert metrics["status"] == "error" and 0 < metrics["steps"] < 200 and "collisions" in metrics
