@@ -97,3 +97,20 @@ def test_dtype_is_chosen_or_given():
     assert choose_dtype(cpu, "fp32") is torch.float32 and choose_dtype(cpu, torch.float16) is torch.float16
     with pytest.raises(ModelError, match="dtype 'float8'"):
         choose_dtype(cpu, "float8")
+
+
+def test_model_code_in_the_directory_never_runs(tiny_base, tmp_path):
+    """A config that points at custom code in the model directory: the code is not imported (trust_remote_code
+    is off); the model loads as the built-in architecture or not at all, with a one-line error."""
+    evil = tmp_path / "evil"
+    shutil.copytree(tiny_base, evil)
+    marker = tmp_path / "ran"
+    (evil / "modeling_evil.py").write_text(f"open({str(marker)!r}, 'w').write('ran')\n")
+    config = json.loads((evil / "config.json").read_text())
+    config["auto_map"] = {"AutoModelForCausalLM": "modeling_evil.EvilForCausalLM"}
+    (evil / "config.json").write_text(json.dumps(config))
+    try:
+        load_model(evil, device="cpu")
+    except ModelError as exc:
+        assert str(evil) in str(exc) and "\n" not in str(exc)
+    assert not marker.exists()
