@@ -99,3 +99,20 @@ def test_a_job_past_its_timeout_is_killed_and_recorded(tmp_path):
     records = read_results(out / "results.jsonl")
     assert [r["status"] for r in records] == ["timeout", "error"]
     assert "reference run failed: no result within" in records[1]["reason"]
+
+
+def test_a_local_ray_instance_binds_to_loopback(monkeypatch):
+    """Without --address the Ray backend starts Ray on 127.0.0.1 only (no dashboard) and shuts it down again."""
+    import sys
+    import types
+
+    calls = {}
+    fake = types.SimpleNamespace(
+        is_initialized=lambda: False, init=lambda **kw: calls.setdefault("init", kw),
+        remote=lambda **kw: (lambda fn: fn), shutdown=lambda: calls.setdefault("shutdown", True))
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    from eval.ray_backend import run_ray
+
+    assert list(run_ray([], workers=2, timeout=1.0)) == []
+    assert calls["init"]["_node_ip_address"] == "127.0.0.1" and calls["init"]["include_dashboard"] is False
+    assert calls["shutdown"]
