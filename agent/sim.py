@@ -160,9 +160,13 @@ class Simulation:
 
     # ------------------------------------------------------------ lifecycle
     def close(self) -> None:
-        try:
-            if self._subscribed:
+        """Close SUMO even when the ego is gone or the simulation failed (the next one in this process needs it)."""
+        if self._subscribed:
+            try:
                 self.unsubscribe_ego()
+            except Exception:
+                pass  # the ego was removed: nothing to unsubscribe
+        try:
             self._sim.close()
         except Exception:
             pass  # closing a simulation that already failed must not raise
