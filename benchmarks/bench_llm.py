@@ -22,6 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from agent.instruct.parse import parse_output  # noqa: E402
 from agent.instruct.settings import load_prompts  # noqa: E402
 from agent.llm.model import MODEL_PROMPTS, load_model  # noqa: E402
+from agent.planners.llm import instruction_prefix, make_decoder  # noqa: E402
 from agent.types import PLAN_TIMES  # noqa: E402
 
 
@@ -36,17 +37,6 @@ def history_speed(input_text: str, settings) -> float:
 def errors(poses: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
     d = np.linalg.norm(poses[:, :2] - truth[:, :2], axis=1)
     return float(d.mean()), float(d[-1])
-
-
-def decoder_for(lm, settings, cached: bool):
-    from agent.llm.constrained import ConstrainedDecoder, PoseGrammar
-    from agent.llm.generate import Generator
-    from agent.planners.llm import _StoppedGenerator
-
-    prefix = settings.prompt(settings.instruction(), "\x00").split("\x00", 1)[0] if cached else ""
-    if PoseGrammar.supports(lm.tokenizer):
-        return ConstrainedDecoder(lm, settings, prefix)
-    return _StoppedGenerator(Generator(lm, prefix or None), settings.output["trajectory"])
 
 
 def main() -> int:
@@ -67,7 +57,7 @@ def main() -> int:
     settings = load_prompts(prompts if prompts.is_file() else None)
     rows = [json.loads(line) for line in (args.data / "test.jsonl").read_text().splitlines() if line.strip()]
     rows = random.Random(0).sample(rows, min(args.samples, len(rows)))
-    decoder = decoder_for(lm, settings, cached=True)
+    decoder = make_decoder(lm, settings, instruction_prefix(settings))
     model_err, cv_err, latency, prompt_tokens, new_tokens, agree, failures = [], [], [], [], [], [], []
     for row in rows:
         truth = parse_output(row["output"], settings)
@@ -84,7 +74,7 @@ def main() -> int:
             continue
         model_err.append(errors(got.poses, truth.poses))
         agree.append(got.chain is not None and truth.chain is not None and got.chain.final == truth.chain.final)
-    uncached = decoder_for(lm, settings, cached=False)
+    uncached = make_decoder(lm, settings)
     latency_uncached = [1000 * uncached.generate(settings.prompt(r["instruction"], r["input"])).latency_s
                         for r in rows[:args.uncached]]
     m, c = np.array(model_err).reshape(-1, 2), np.array(cv_err)

@@ -20,21 +20,16 @@ from agent.instruct.chain import label_chain  # noqa: E402
 from agent.instruct.objects import select_objects  # noqa: E402
 from agent.instruct.render import render_input, render_output  # noqa: E402
 from agent.instruct.settings import REPO_ROOT, load_prompts  # noqa: E402
-from agent.episode import Episode, EpisodeConfig, SceneRecorder  # noqa: E402
-from agent.networks import bundled_networks  # noqa: E402
-from agent.planners.simple import ExpertPlanner  # noqa: E402
+from benchmarks.bench_rule_planner import record_drives  # noqa: E402
 from eval.dataset import expert_futures  # noqa: E402
 
 
 def record(seconds: float) -> list[tuple]:
     """(scene, expert future or None) for every planning instant of one expert drive per bundled network."""
     out = []
-    for net in bundled_networks().values():
-        recorder = SceneRecorder()
-        route = next(iter(net.routes.values()))
-        Episode(EpisodeConfig(net, route, seed=0, duration=seconds), ExpertPlanner(), (recorder,)).run()
-        futures = expert_futures(recorder.scenes)
-        out += [(scene, futures.get(i)) for i, scene in enumerate(recorder.scenes)]
+    for scenes in record_drives(seconds):
+        futures = expert_futures(scenes)
+        out += [(scene, futures.get(i)) for i, scene in enumerate(scenes)]
     return out
 
 

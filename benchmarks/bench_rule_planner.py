@@ -16,14 +16,19 @@ from agent.planners.rule import RulePlanner
 from agent.planners.simple import ExpertPlanner
 
 
-def record_scenes(seconds: float) -> list:
-    scenes = []
+def record_drives(seconds: float) -> list[list]:
+    """The scenes of one expert drive (first route, seed 0) per bundled network, one list per drive."""
+    drives = []
     for net in bundled_networks().values():
         route = next(iter(net.routes.values()))
         recorder = SceneRecorder()
         Episode(EpisodeConfig(net, route, seed=0, duration=seconds), ExpertPlanner(), (recorder,)).run()
-        scenes += recorder.scenes
-    return scenes
+        drives.append(recorder.scenes)
+    return drives
+
+
+def record_scenes(seconds: float) -> list:
+    return [scene for drive in record_drives(seconds) for scene in drive]
 
 
 def main() -> None:

@@ -107,6 +107,22 @@ class _StoppedGenerator:
         return self.generator.generate(prompt, max_new_tokens=self.max_new_tokens, stop=self._done)[0]
 
 
+def make_decoder(lm, settings, prefix: str = ""):
+    """The decoder for a model: grammar-constrained where its tokenizer has number and bracket tokens, else free
+    greedy decoding stopped at the end of the trajectory. `prefix` (the instruction) is cached once."""
+    from agent.llm.constrained import ConstrainedDecoder, PoseGrammar
+    from agent.llm.generate import Generator
+
+    if PoseGrammar.supports(lm.tokenizer):
+        return ConstrainedDecoder(lm, settings, prefix)
+    return _StoppedGenerator(Generator(lm, prefix or None), settings.output["trajectory"])
+
+
+def instruction_prefix(settings) -> str:
+    """The constant text of every prompt before its input (what the decoders cache)."""
+    return settings.prompt(settings.instruction(), "\x00").split("\x00", 1)[0]
+
+
 class LLMPlanner:
     """Plans with a language model; mode 'shield' (default), 'hybrid' or 'raw' (no shield)."""
 
@@ -133,17 +149,9 @@ class LLMPlanner:
         self.limits = limits
         self.rule = RulePlanner(prompts=self.settings)
         self.instruction = self.settings.instruction()
-        prefix = self.settings.prompt(self.instruction, "\x00").split("\x00", 1)[0]  # the text before the input
-        self.decoder = self._decoder(prefix)
+        prefix = instruction_prefix(self.settings)
+        self.decoder = make_decoder(self.lm, self.settings, prefix)
         self.counts: Counter = Counter()
-
-    def _decoder(self, prefix: str):
-        from agent.llm.constrained import ConstrainedDecoder, PoseGrammar
-        from agent.llm.generate import Generator
-
-        if PoseGrammar.supports(self.lm.tokenizer):
-            return ConstrainedDecoder(self.lm, self.settings, prefix)
-        return _StoppedGenerator(Generator(self.lm, prefix), self.settings.output["trajectory"])
 
     def reset(self) -> None:
         """Forget the counts (a new episode)."""
