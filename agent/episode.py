@@ -18,7 +18,7 @@ from agent.monitors import default_monitors, summarize
 from agent.networks import EgoRoute, Network
 from agent.planners.base import Planner
 from agent.scene import EgoTrack, RouteTracker, SceneBuilder, category_of
-from agent.sim import STEP_LENGTH, Simulation, SimulationError, VehicleRecord
+from agent.sim import STEP_LENGTH, BackgroundRecord, Simulation, SimulationError
 from agent.types import Event, Neighbors, Plan, Pose, Scene, StepFrame
 
 INSERT_TIMEOUT = 120.0  # s of sim time to wait for SUMO to insert the ego
@@ -39,9 +39,10 @@ class EpisodeConfig:
     replan_period: float = 0.5  # s between planner calls
     gui: bool = False
     start_time: float | None = None  # sim time (s) of take-over; SUMO drives the ego until then (replaces warmup)
-    replay: Mapping[int, list[VehicleRecord]] | None = None  # step -> recorded vehicles; the ego follows its record
-    # until start_time, and all along when the planner does not drive (the expert replays its own log)
-    record_background: bool = False  # keep every step's background in Episode.background_log (for a replay)
+    replay: Mapping[int, list[BackgroundRecord]] | None = None  # step -> recorded vehicles and persons, placed as
+    # recorded (none from the demand); the ego follows its record until start_time, and all along when the planner
+    # does not drive (the expert replays its own log)
+    record_background: bool = False  # keep every step's vehicles and persons in Episode.background_log (for a replay)
 
 
 @dataclass
@@ -112,7 +113,7 @@ class Episode:
         self._events: list[Event] = []
         self._latencies: list[float] = []
         self._steps = 0
-        self.background_log: list[tuple[int, list[VehicleRecord]]] = []
+        self.background_log: list[tuple[int, list[BackgroundRecord]]] = []
 
     def run(self) -> EpisodeResult:
         cfg = self.config
@@ -136,12 +137,12 @@ class Episode:
         cfg = self.config
         if cfg.replay is not None:
             records = cfg.replay.get(round(sim.time / STEP_LENGTH) + 1, [])
-            sim.replay_vehicles(records)
+            sim.replay_background(records)
             if replay_ego:
                 sim.replay_ego(records)
         sim.step()
         if cfg.record_background:
-            self.background_log.append((round(sim.time / STEP_LENGTH), sim.record_vehicles()))
+            self.background_log.append((round(sim.time / STEP_LENGTH), sim.record_background()))
 
     # ------------------------------------------------------------ the loop
     def _drive(self, sim: Simulation, start_wall: float) -> EpisodeResult:

@@ -32,8 +32,17 @@ MEASUREMENT_OPTIONS = (
 )
 
 
-VEHICLE_DEMAND_TAGS = ("vehicle", "flow", "trip")  # what a replay run drops from the demand (persons and types stay)
+VEHICLE_DEMAND_TAGS = ("vehicle", "flow", "trip")
+PERSON_DEMAND_TAGS = ("person", "personFlow")
+REPLAY_DROPPED_TAGS = VEHICLE_DEMAND_TAGS + PERSON_DEMAND_TAGS  # what a replay run drops from the demand (types stay)
 REPLAY_ROUTE_PREFIX = "replay_route_"
+# A replayed person is placed with moveToXY(keepRoute=2, matchThreshold=0): no lane is matched, so SUMO puts it
+# exactly at the given position and angle and its pedestrian model leaves it there. Matching a lane instead snaps
+# persons on walking areas about 1 m aside, and libsumo 1.28 crashed in the next step when one was mapped from a
+# crossing onto a walking area. A person placed so stays on the edge it was added on, and the ego's person context
+# subscription finds persons through their edge: a replayed person is re-added whenever its recorded edge changes.
+PERSON_REPLAY_KEEP_ROUTE = 2
+PERSON_REPLAY_MATCH_THRESHOLD = 0.0
 
 
 class SimulationError(RuntimeError):
@@ -117,15 +126,36 @@ class VehicleRecord:
     route: tuple[str, ...]
 
 
-def vehicle_free_demand(sumocfg: str | Path, out_path: Path) -> Path:
-    """Write the scenario's route files minus every vehicle, flow and trip (vTypes and persons stay) to out_path."""
+@dataclass(frozen=True, slots=True)
+class PersonRecord:
+    """One person at one step, recorded for log replay (box-centre pose as the Scene reads it, SI units).
+
+    `length` is the person type's (the Scene sizes persons per type); `edge` is the edge (sidewalk, crossing or
+    walking area) SUMO had it on, which decides whether the ego's context subscription sees it."""
+
+    id: str
+    type_id: str
+    x: float
+    y: float
+    yaw: float
+    speed: float
+    length: float
+    edge: str
+
+
+BackgroundRecord = VehicleRecord | PersonRecord
+
+
+def replay_free_demand(sumocfg: str | Path, out_path: Path) -> Path:
+    """Write the scenario's route files minus every vehicle, flow, trip, person and personFlow (vTypes, routes and
+    the rest stay) to out_path: a replay run adds and places the whole recorded background itself."""
     sumocfg = Path(sumocfg)
     node = ElementTree.parse(sumocfg).getroot().find("./input/route-files")
     merged = ElementTree.Element("routes")
     for name in (node.get("value", "").split(",") if node is not None else []):
         if name.strip():
             for child in ElementTree.parse(sumocfg.parent / name.strip()).getroot():
-                if child.tag not in VEHICLE_DEMAND_TAGS:
+                if child.tag not in REPLAY_DROPPED_TAGS:
                     merged.append(child)
     ElementTree.ElementTree(merged).write(out_path, encoding="unicode")
     return out_path
@@ -136,13 +166,14 @@ class Simulation:
 
     def __init__(self, sumocfg: str | Path, seed: int, gui: bool = False, extra_args: tuple[str, ...] = (),
                  demand_vehicles: bool = True):
-        """`demand_vehicles` False loads the scenario's demand without its vehicles (for a replayed background)."""
+        """`demand_vehicles` False loads the scenario's demand without its vehicles and persons (for a replayed
+        background)."""
         self._sim = _backend(gui)
         self._tc = self._sim.constants
         self._tmp = None
         if not demand_vehicles:
             self._tmp = tempfile.TemporaryDirectory(prefix="sumo-drive-")
-            demand = vehicle_free_demand(sumocfg, Path(self._tmp.name) / "demand.rou.xml")
+            demand = replay_free_demand(sumocfg, Path(self._tmp.name) / "demand.rou.xml")
             extra_args = (*extra_args, "--route-files", str(demand))
         args = [_sumo_binary(gui), "-c", str(sumocfg), "--step-length", str(STEP_LENGTH), "--seed", str(int(seed)),
                 *MEASUREMENT_OPTIONS, "--no-step-log", "true", "--no-warnings", "true",
@@ -156,6 +187,7 @@ class Simulation:
         self._subscribed = False
         self._type_sizes: dict[str, tuple[float, float]] = {}
         self._replayed: set[str] = set()
+        self._replayed_persons: dict[str, str] = {}  # id -> the edge it was added on
         self.roadmap = self._read_roadmap()
 
     # ------------------------------------------------------------ lifecycle
@@ -397,8 +429,62 @@ class Simulation:
             except Exception as exc:
                 raise SimulationError(f"could not replay vehicle '{r.id}' at t={self.time:.1f}s: {exc}") from exc
 
-    def replay_ego(self, records: list[VehicleRecord]) -> None:
+    def record_background(self) -> list[BackgroundRecord]:
+        """Every vehicle (the ego included) and every person now, for a later replay."""
+        return [*self.record_vehicles(), *self.record_persons()]
+
+    def record_persons(self) -> list[PersonRecord]:
+        """Every person now (box-centre poses from SUMO's front position and the type's length), sorted by id."""
+        p = self._sim.person
+        out = []
+        for pid in sorted(p.getIDList()):
+            fx, fy = p.getPosition(pid)
+            yaw = geometry.sumo_angle_to_yaw(p.getAngle(pid))
+            length = self._person_size(pid)[0]
+            cx, cy = geometry.front_bumper_to_center(fx, fy, yaw, length)
+            out.append(PersonRecord(pid, p.getTypeID(pid), float(cx), float(cy), float(yaw), float(p.getSpeed(pid)),
+                                    length, p.getRoadID(pid)))
+        return out
+
+    def replay_background(self, records: list[BackgroundRecord]) -> None:
+        """Place the recorded vehicles and persons for the next step (see replay_vehicles, replay_persons)."""
+        self.replay_vehicles([r for r in records if isinstance(r, VehicleRecord)])
+        self.replay_persons([r for r in records if isinstance(r, PersonRecord)])
+
+    def replay_persons(self, records: list[PersonRecord]) -> None:
+        """Place every recorded person for the next step exactly as recorded (moveToXY off the lanes, so SUMO's
+        pedestrian model never moves it and it cannot react to the ego); new ids are added with a walking stage on
+        their recorded edge (and re-added when it changes), persons no longer recorded are removed."""
+        p = self._sim.person
+        wanted = {r.id: r.edge for r in records}
+        for pid in sorted(pid for pid, edge in self._replayed_persons.items() if wanted.get(pid) != edge):
+            try:
+                p.remove(pid)
+            except Exception:
+                pass  # already gone
+            del self._replayed_persons[pid]
+        for r in records:
+            try:
+                if r.id not in self._replayed_persons:
+                    p.add(r.id, r.edge, 0.0, depart=-3, typeID=r.type_id)  # -3: depart now
+                    p.appendWalkingStage(r.id, self._walk_from(r.edge), -1)
+                    self._replayed_persons[r.id] = r.edge
+                fx, fy = geometry.center_to_front_bumper(r.x, r.y, r.yaw, r.length)
+                p.moveToXY(r.id, "", fx, fy, geometry.yaw_to_sumo_angle(r.yaw), PERSON_REPLAY_KEEP_ROUTE,
+                           PERSON_REPLAY_MATCH_THRESHOLD)
+            except Exception as exc:
+                raise SimulationError(f"could not replay person '{r.id}' at t={self.time:.1f}s: {exc}") from exc
+
+    def _walk_from(self, edge: str) -> list[str]:
+        """A walk that starts on `edge`: an internal one (crossing, walking area) gets the edge after it too
+        (a walk of a walking area alone crashed libsumo 1.28)."""
+        if not edge.startswith(":"):
+            return [edge]
+        links = self._sim.lane.getLinks(f"{edge}_0")
+        return [edge, self._sim.lane.getEdgeID(links[0][0])] if links else [edge]
+
+    def replay_ego(self, records: list[BackgroundRecord]) -> None:
         """Place the ego where the records have it for the next step (when they have it and it is in the network)."""
         for r in records:
-            if r.id == EGO_ID and self.ego_present():
+            if r.id == EGO_ID and isinstance(r, VehicleRecord) and self.ego_present():
                 self.move_ego(r.x, r.y, r.yaw, r.length)

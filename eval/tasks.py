@@ -12,7 +12,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from agent.sim import VehicleRecord
+from agent.sim import BackgroundRecord, PersonRecord, VehicleRecord
 from eval.scenarios import SCENARIO_DURATION
 
 MINING_WARMUP = 0.1  # s: a mining log starts right after the ego enters
@@ -65,28 +65,53 @@ def _write_episode(stage: _Staging, result, log_text: str) -> None:
 
 
 # ---------------------------------------------------------------- reference runs
-def write_background(path: Path, log: list[tuple[int, list[VehicleRecord]]]) -> None:
-    """Every step's background as gzipped JSONL: a header with each vehicle's type, length and route, then
-    [step, [[id, x, y, yaw, speed], ...]] per step."""
-    info: dict[str, list] = {}
+BACKGROUND_FORMAT = 2  # 2: vehicles and persons; 1 (no "format" key): vehicles only
+
+
+class BackgroundFormatError(ValueError):
+    """A background file this version cannot replay."""
+
+
+def write_background(path: Path, log: list[tuple[int, list[BackgroundRecord]]]) -> None:
+    """Every step's background as gzipped JSONL: a header with the format, each vehicle's type, length and route
+    and each person's type and length, then per step
+    [step, [[id, x, y, yaw, speed], ...] of vehicles, [[id, x, y, yaw, speed, edge], ...] of persons]."""
+    vehicles: dict[str, list] = {}
+    persons: dict[str, list] = {}
     for _, records in log:
         for r in records:
-            info.setdefault(r.id, [r.type_id, round(r.length, 3), list(r.route)])
+            if isinstance(r, PersonRecord):
+                persons.setdefault(r.id, [r.type_id, round(r.length, 3)])
+            else:
+                vehicles.setdefault(r.id, [r.type_id, round(r.length, 3), list(r.route)])
+
+    def pose(r):
+        return [r.id, round(r.x, 3), round(r.y, 3), round(r.yaw, 5), round(r.speed, 3)]
+
     with gzip.open(path, "wt") as f:
-        f.write(json.dumps({"vehicles": info}) + "\n")
+        f.write(json.dumps({"format": BACKGROUND_FORMAT, "vehicles": vehicles, "persons": persons}) + "\n")
         for step, records in log:
-            f.write(json.dumps([step, [[r.id, round(r.x, 3), round(r.y, 3), round(r.yaw, 5), round(r.speed, 3)]
-                                       for r in records]]) + "\n")
+            f.write(json.dumps([step, [pose(r) for r in records if isinstance(r, VehicleRecord)],
+                                [[*pose(r), r.edge] for r in records if isinstance(r, PersonRecord)]]) + "\n")
 
 
-def read_background(path: Path) -> dict[int, list[VehicleRecord]]:
+def read_background(path: Path) -> dict[int, list[BackgroundRecord]]:
+    """step -> the recorded vehicles, then persons. An older file (vehicles only) is refused: a replay run drops
+    the scenario's persons, so replaying it would leave the scenario without pedestrians."""
     with gzip.open(path, "rt") as f:
-        info = json.loads(f.readline())["vehicles"]
+        header = json.loads(f.readline())
+        if header.get("format") != BACKGROUND_FORMAT:
+            raise BackgroundFormatError(
+                f"{path}: background format {header.get('format', 1)}, this version replays format "
+                f"{BACKGROUND_FORMAT} (vehicles and persons): rerun the reference (eval into a fresh --out folder)")
+        vinfo, pinfo = header["vehicles"], header["persons"]
         out = {}
         for line in f:
-            step, records = json.loads(line)
-            out[step] = [VehicleRecord(v[0], info[v[0]][0], v[1], v[2], v[3], v[4], info[v[0]][1],
-                                       tuple(info[v[0]][2])) for v in records]
+            step, vehicles, persons = json.loads(line)
+            out[step] = [VehicleRecord(v[0], vinfo[v[0]][0], v[1], v[2], v[3], v[4], vinfo[v[0]][1],
+                                       tuple(vinfo[v[0]][2])) for v in vehicles]
+            out[step] += [PersonRecord(p[0], pinfo[p[0]][0], p[1], p[2], p[3], p[4], pinfo[p[0]][1], p[5])
+                          for p in persons]
     return out
 
 
@@ -131,8 +156,8 @@ def read_rows(path: Path) -> list[dict]:
 
 def run_episode(task: dict) -> dict[str, Any]:
     """One scenario in one mode: 'open' (SUMO drives, the planner's plans are logged), 'nr' (the planner drives,
-    the background replays the reference; the expert replays its own log) or 'r' (the planner drives among
-    SUMO's reactive traffic; the expert is SUMO's driver, as in the reference)."""
+    the reference's vehicles and persons are replayed; the expert replays its own log) or 'r' (the planner drives
+    among SUMO's reactive traffic; the expert is SUMO's driver, as in the reference)."""
     from agent.episode import Episode
     from agent.episode_log import JsonlEpisodeLog
     from agent.planners import make_planner
