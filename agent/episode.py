@@ -43,6 +43,7 @@ class EpisodeConfig:
     # recorded (none from the demand); the ego follows its record until start_time, and all along when the planner
     # does not drive (the expert replays its own log)
     record_background: bool = False  # keep every step's vehicles and persons in Episode.background_log (for a replay)
+    expert_speed_factor: float = 1.0  # SUMO's driver of the ego aims at this fraction of the lane limit
 
 
 @dataclass
@@ -149,7 +150,7 @@ class Episode:
         cfg, planner = self.config, self.planner
         route = cfg.route or pick_auto_route(sim, cfg.seed)
         self.route = route
-        sim.add_ego(list(route.edges), route.depart)
+        sim.add_ego(list(route.edges), route.depart, cfg.expert_speed_factor)
         while not sim.ego_present():
             if sim.time > route.depart + INSERT_TIMEOUT:
                 return self._result("error", f"SUMO did not insert the ego within {INSERT_TIMEOUT:.0f} s", {}, [], [],

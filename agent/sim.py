@@ -263,13 +263,16 @@ class Simulation:
             return []
 
     # ------------------------------------------------------------ the ego
-    def add_ego(self, edges: list[str], depart: float) -> None:
-        """Queue the ego on a route; SUMO drives it (the expert) until take_over()."""
+    def add_ego(self, edges: list[str], depart: float, speed_factor: float = 1.0) -> None:
+        """Queue the ego on a route; SUMO drives it (the expert, aiming at `speed_factor` x the lane limit) until
+        take_over()."""
         sim = self._sim
         try:
             sim.route.add(EGO_ROUTE, edges)
             sim.vehicletype.copy("DEFAULT_VEHTYPE", EGO_TYPE)
             sim.vehicletype.setSpeedDeviation(EGO_TYPE, 0.0)  # before any speed-factor change (SUMO hangs otherwise)
+            if speed_factor != 1.0:
+                sim.vehicletype.setSpeedFactor(EGO_TYPE, speed_factor)
             sim.vehicletype.setColor(EGO_TYPE, (255, 40, 40, 255))
             sim.vehicle.add(EGO_ID, EGO_ROUTE, typeID=EGO_TYPE, depart=f"{depart:.1f}", departLane="best",
                             departSpeed="max")

@@ -1,7 +1,7 @@
 """The instruction dataset: expert episodes -> Alpaca-style JSONL (instruction / input / output / meta).
 
 One episode per (network, seed); the seed picks the network's route round-robin. SUMO's driver keeps the ego
-(agent.planners.simple.ExpertPlanner); an observer keeps the Scene of every 0.5 s planning instant, and a frame
+(agent.planners.simple.ExpertPlanner), aiming at the prompts' speed-limit fraction of each lane's limit; an observer keeps the Scene of every 0.5 s planning instant, and a frame
 becomes a sample when the 16 later instants of the same episode (its 8 s future) exist. Each episode's samples go
 to `episodes/NET__sSEED.jsonl` under the output folder as it finishes, so a rerun with the same settings resumes.
 Then: split by seed (seed % 10 == 8 validation, 9 test, else train), drop near-identical frames (identical after
@@ -182,7 +182,8 @@ def run_episode(task: tuple[DatasetJob, Network, int]) -> dict:
     settings = load_prompts(job.prompts)
     route = route_for(network, seed)
     collector = SceneCollector()
-    config = EpisodeConfig(network=network, route=route, seed=seed, duration=job.duration, warmup=job.warmup)
+    config = EpisodeConfig(network=network, route=route, seed=seed, duration=job.duration, warmup=job.warmup,
+                           expert_speed_factor=settings.rules.speed_limit_fraction)
     episode = Episode(config, ExpertPlanner(), (collector,))
     result = episode.run()
     meta = {"network": network.name, "route": route.name, "seed": seed, "split": split_of(seed)}

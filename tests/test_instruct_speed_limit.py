@@ -56,6 +56,8 @@ def test_rule_planner_chain_uses_the_same_settings(tmp_path):
 
 
 def test_new_data_follow_the_yaml_speed_fraction(tmp_path):
+    """The dataset's expert aims at the fraction of the limit (at 100 % SUMO's driver runs at the limit, above
+    90 %), and the chain labels each frame against the fraction."""
     path = prompts_at(tmp_path, 0.9)
     out = tmp_path / "data"
     result = run_cli("dataset", "--nets", "highway", "--seeds", "9", "--duration", "20", "--workers", "1", "--quiet",
@@ -63,7 +65,7 @@ def test_new_data_follow_the_yaml_speed_fraction(tmp_path):
     assert result.returncode == 0, result.stderr
     rows = [json.loads(line) for line in (out / "test.jsonl").read_text().splitlines()]
     assert rows and all("never exceed 90% of the speed limit" in r["instruction"] for r in rows)
-    labelled = {"over": 0, "under": 0}
+    labelled = {"over": 0, "near": 0}
     for r in rows:
         speed = float(re.search(r"velocity \[([\d.]+),0\.0\]", r["input"]).group(1))
         limit = float(re.search(r"Speed limit: ([\d.]+) m/s", r["input"]).group(1))
@@ -73,5 +75,5 @@ def test_new_data_follow_the_yaml_speed_fraction(tmp_path):
             labelled["over"] += 1
         elif speed < 0.9 * limit - 0.1:
             assert not exceeded
-            labelled["under"] += 1
-    assert labelled["over"] > 0  # SUMO's driver goes faster than 90%: the new rule labels it
+        labelled["near"] += speed > 0.8 * limit
+    assert labelled["over"] == 0 and labelled["near"] > len(rows) / 2
