@@ -56,6 +56,16 @@ def first_per_type(suite: Suite, n: int) -> Suite:
     return Suite(f"{suite.name}-{n}per-type", f"{suite.description} (first {n} of each type)", tuple(kept))
 
 
+def of_types(suite: Suite, types: list[str]) -> Suite:
+    """The suite cut to the scenarios of the given types (same order); an unknown type is a ConfigError."""
+    unknown = sorted(set(types) - set(suite.types()))
+    if unknown:
+        raise ConfigError(f"suite '{suite.name}' has no scenario type '{unknown[0]}' "
+                          f"(it has: {', '.join(sorted(suite.types()))})")
+    kept = tuple(sc for sc in suite.scenarios if sc.type in types)
+    return Suite(f"{suite.name}-{len(types)}types", f"{suite.description} (types {', '.join(types)})", kept)
+
+
 def _line_of(node) -> str:
     return f":{node.start_mark.line + 1}" if node is not None else ""
 

@@ -6,7 +6,7 @@ import pytest
 
 from agent.config_files import ConfigError
 from eval import mining
-from eval.scenarios import Scenario, Suite, first_per_type, load_suite, save_suite
+from eval.scenarios import Scenario, Suite, first_per_type, load_suite, of_types, save_suite
 
 
 def test_random_suite_has_ten_of_each_of_at_least_ten_types():
@@ -102,3 +102,12 @@ def test_first_per_type_keeps_the_order_and_n_of_each_type():
                for t in suite.types())
     assert list(cut.scenarios) == [s for s in suite.scenarios if s in cut.scenarios]
     assert cut.name == "sumo14-random-2per-type"
+
+
+def test_of_types_keeps_only_those_types_and_names_an_unknown_one():
+    suite = load_suite("sumo14-random")
+    cut = of_types(suite, ["high_magnitude_speed", "stopping_with_lead"])
+    assert cut.types() == ["high_magnitude_speed", "stopping_with_lead"]
+    assert list(cut.scenarios) == [s for s in suite.scenarios if s.type in cut.types()]
+    with pytest.raises(ConfigError, match="no scenario type 'flying'.*it has: behind_long_vehicle"):
+        of_types(suite, ["high_magnitude_speed", "flying"])

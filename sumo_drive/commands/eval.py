@@ -24,6 +24,8 @@ def add_parser(sub) -> None:
                    help="open (open loop), nr (non-reactive), r (reactive), a list like nr,r, or all (default)")
     p.add_argument("--per-type", type=count("--per-type"), default=None,
                    help="only the first N scenarios of each type in the suite (a quicker, still stratified run)")
+    p.add_argument("--types", default=None,
+                   help="only the scenarios of these types, comma-separated (see the suite's types table)")
     p.add_argument("--workers", type=count("--workers"), default=1, help="parallel jobs (one simulation per process)")
     p.add_argument("--out", type=Path, default=None, help="run folder: results.jsonl, logs, reports")
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool or Ray")
@@ -111,8 +113,10 @@ def main(args) -> int:
             print(f"{name}: {len(suite.scenarios)} scenarios, {len(suite.types())} types")
         return 0
     from eval.runner import MODES, Batch, run_batch
-    from eval.scenarios import first_per_type, load_suite
+    from eval.scenarios import first_per_type, load_suite, of_types
     suite = load_suite(args.suite)
+    if args.types is not None:
+        suite = of_types(suite, [t.strip() for t in args.types.split(",") if t.strip()])
     if args.per_type is not None:
         suite = first_per_type(suite, args.per_type)
     planners = _planners(args.planner)
