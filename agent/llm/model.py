@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +23,8 @@ from agent.config_files import ConfigError
 ADAPTER_CONFIG = "adapter_config.json"
 ADAPTER_WEIGHTS = "adapter_model.safetensors"
 BASE_IDENTITY = "base_model.json"
-MODEL_PROMPTS = "prompts.yaml"  # the prompts file a model was trained with, kept in its directory
+MODEL_PROMPTS = "prompts.yaml"  # the prompts file a model (or adapter) was trained with, kept in its directory
+TOKENIZER_FILE = "tokenizer.json"  # beside an adapter only when its training grew the vocabulary
 PICKLE_SUFFIXES = (".bin", ".pt", ".pth", ".ckpt", ".pkl")
 # config keys that describe how a copy was saved or loaded, not which model it is
 _VOLATILE_KEYS = {"_name_or_path", "transformers_version", "dtype", "torch_dtype", "use_cache",
@@ -113,13 +115,14 @@ def load_model(path: str | Path, adapter: str | Path | None = None, *, device: s
         tokenizer.pad_token = tokenizer.eos_token  # pad == eos: padding is masked by position, never by id
     base_id = base_identity(model.config)
     if adapter is not None:
-        model = load_adapter(model, adapter, base_id)
+        model, tokenizer = load_adapter(model, tokenizer, adapter, base_id)
     model.to(device).eval()
     return LanguageModel(model, tokenizer, device, dtype, base_id, path, Path(adapter) if adapter else None)
 
 
-def load_adapter(model, adapter: str | Path, base_id: str):
-    """Apply the LoRA adapter in `adapter` to `model` after checking that it was trained on this base."""
+def load_adapter(model, tokenizer, adapter: str | Path, base_id: str):
+    """Apply the LoRA adapter in `adapter` to `model` after checking that it was trained on this base; returns
+    the model and the tokenizer to use (the adapter's own when training grew the vocabulary)."""
     from peft import PeftModel
 
     adapter = Path(adapter)
@@ -134,7 +137,12 @@ def load_adapter(model, adapter: str | Path, base_id: str):
         raise ModelError(f"{adapter}: adapter was trained on another base model "
                          f"(config {trained_on[:12]}, this base {base_id[:12]})")
     try:
-        return PeftModel.from_pretrained(model, adapter, is_trainable=False)
+        if (adapter / TOKENIZER_FILE).is_file():
+            tokenizer = AutoTokenizer.from_pretrained(adapter, local_files_only=True, trust_remote_code=False)
+            model.resize_token_embeddings(len(tokenizer), mean_resizing=False)  # the added rows come from the adapter
+        with warnings.catch_warnings():  # a tied head's copy of the added rows is saved but shared on load
+            warnings.filterwarnings("ignore", message="Found unexpected adapter keys")
+            return PeftModel.from_pretrained(model, adapter, is_trainable=False), tokenizer
     except (OSError, ValueError, KeyError, TypeError, RuntimeError) as exc:
         raise ModelError(f"{adapter}: cannot load the adapter ({_one_line(exc)})") from None
 
@@ -153,7 +161,8 @@ def read_base_identity(adapter: Path) -> str:
 def save_adapter(model, out: str | Path, base_id: str, base_path: str | Path) -> Path:
     """Save a PeftModel's adapter (safetensors) and the identity of its base into `out`."""
     out = Path(out)
-    model.save_pretrained(out, safe_serialization=True)
+    # added tokens travel as peft's trainable-token rows, not as a copy of the whole embedding matrix
+    model.save_pretrained(out, safe_serialization=True, save_embedding_layers=False)
     identity = {"config_sha256": base_id, "base": str(base_path)}
     (out / BASE_IDENTITY).write_text(json.dumps(identity, indent=2) + "\n", encoding="utf-8")
     return out

@@ -29,6 +29,7 @@ import torch.nn.functional as F
 
 from agent.config_files import ConfigError
 from agent.llm.model import ModelError, choose_dtype, load_model, save_adapter
+from agent.llm.vocabulary import extend_embeddings, extend_tokenizer, unknown_pieces
 
 LORA_TARGETS = ("q_proj", "k_proj", "v_proj", "o_proj", "gate_proj", "up_proj", "down_proj")
 IGNORE = -100
@@ -73,6 +74,7 @@ class TrainResult:
     validation_losses: list[float] = field(default_factory=list)
     tokens_per_s: float = 0.0
     elapsed_s: float = 0.0  # training time, validation excluded
+    added_tokens: list[str] = field(default_factory=list)  # pieces appended to the base's vocabulary
 
 
 def read_split(path: Path) -> list[dict]:
@@ -100,8 +102,10 @@ def encode_example(tokenizer, prompt: str, response: str) -> Example:
     return Example(prompt_ids + response_ids, [IGNORE] * len(prompt_ids) + response_ids)
 
 
-def add_lora(model, rank: int = 16, alpha: float | None = None, bias_norm: bool = False):
-    """Wrap `model` with LoRA adapters on the attention and MLP projections it has (peft)."""
+def add_lora(model, rank: int = 16, alpha: float | None = None, bias_norm: bool = False,
+             new_token_ids: list[int] | None = None):
+    """Wrap `model` with LoRA adapters on the attention and MLP projections it has (peft); the embeddings of
+    `new_token_ids` (tokens added to the base's vocabulary) are trained too."""
     from peft import LoraConfig, get_peft_model
 
     names = {name.rsplit(".", 1)[-1] for name, _ in model.named_modules()}
@@ -112,6 +116,7 @@ def add_lora(model, rank: int = 16, alpha: float | None = None, bias_norm: bool 
                     if "norm" in type(m).__name__.lower()}) if bias_norm else None
     config = LoraConfig(r=rank, lora_alpha=alpha if alpha is not None else rank, lora_dropout=0.0,
                         target_modules=targets, bias="all" if bias_norm else "none", modules_to_save=norms,
+                        trainable_token_indices=list(new_token_ids) if new_token_ids else None,
                         task_type="CAUSAL_LM")
     return get_peft_model(model, config)
 
@@ -186,6 +191,11 @@ def train(data: str | Path, base: str | Path, out: str | Path, prompt_of: Callab
     autocast = partial(torch.autocast, accelerator.device.type, dtype=torch.bfloat16, enabled=bf16)
     report = report if (report and accelerator.is_main_process) else (lambda event: None)
     lm = load_model(base, device=accelerator.device, dtype=torch.float32)
+    added = unknown_pieces(lm.tokenizer, (prompt_of(r) + r["output"] for r in train_rows))
+    added_ids = []
+    if added:  # a word-level tokenizer meets words or numbers it was not built with
+        lm.tokenizer = extend_tokenizer(lm.tokenizer, added)
+        added_ids = extend_embeddings(lm.model, lm.tokenizer, added)
     context = getattr(lm.model.config, "max_position_embeddings", None)
     train_set = _encode_split(train_rows, train_path, lm.tokenizer, prompt_of, context)
     validation_set = _encode_split(validation_rows, validation_path, lm.tokenizer, prompt_of, context)
@@ -194,7 +204,7 @@ def train(data: str | Path, base: str | Path, out: str | Path, prompt_of: Callab
     if settings.full:
         model.requires_grad_(True)
     else:
-        model = add_lora(model, settings.rank, settings.alpha, settings.bias_norm)
+        model = add_lora(model, settings.rank, settings.alpha, settings.bias_norm, added_ids)
     model.train()
     params = [p for p in model.parameters() if p.requires_grad]
     optimizer = _optimizer(params, settings)
@@ -270,7 +280,7 @@ def train(data: str | Path, base: str | Path, out: str | Path, prompt_of: Callab
                 break
 
     elapsed = time.perf_counter() - started
-    result = TrainResult(out, step, last_loss, history, tokens / max(elapsed, 1e-9), elapsed)
+    result = TrainResult(out, step, last_loss, history, tokens / max(elapsed, 1e-9), elapsed, added)
     accelerator.wait_for_everyone()
     if accelerator.is_main_process:
         _save_result(accelerator.unwrap_model(model), lm, out, settings, result)
@@ -350,7 +360,10 @@ def _save_result(model, lm, out: Path, settings: TrainSettings, result: TrainRes
         lm.tokenizer.save_pretrained(out)
     else:
         save_adapter(model, out, lm.base_id, lm.path)
+        if result.added_tokens:  # the adapter reads them with its own, grown tokenizer
+            lm.tokenizer.save_pretrained(out)
     summary = {"base": str(lm.path), "settings": asdict(settings), "steps": result.steps,
+               "added_tokens": result.added_tokens,
                "train_loss": result.train_loss, "validation_losses": result.validation_losses,
                "tokens_per_s": round(result.tokens_per_s, 1), "elapsed_s": round(result.elapsed_s, 1)}
     (out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")

@@ -143,8 +143,9 @@ class LLMPlanner:
         if self.lm.device.type == "cpu" and sum(p.numel() for p in self.lm.model.parameters()) < SMALL_MODEL:
             import torch
             torch.set_num_threads(1)  # a small model is dispatch-bound: more threads only contend (see BENCHMARKS)
-        if prompts is None and (model / MODEL_PROMPTS).is_file():
-            prompts = model / MODEL_PROMPTS
+        if prompts is None:  # the prompts the adapter, else the model, was trained with
+            trained = [d / MODEL_PROMPTS for d in (Path(adapter) if adapter else None, model) if d is not None]
+            prompts = next((p for p in trained if p.is_file()), None)
         self.settings = load_prompts(prompts)
         self.limits = limits
         self.rule = RulePlanner(prompts=self.settings)
