@@ -2,8 +2,10 @@
 
 For N test samples: the model's answer (greedy; grammar-constrained where the tokenizer allows it) vs the expert's
 8 s future: ADE / FDE (m) over the 16 poses, final-action agreement of the chain, and the same errors for a
-constant-velocity baseline (the speed between the last history pose and now, straight ahead). Latency: median and
-p95 ms per plan, prompt and generated tokens, with the instruction's key/value cache and (on a subset) without.
+constant-velocity baseline (the speed between the last history pose and now, straight ahead). How an instruction
+on speed is followed: the median of the plan's mean speed over 8 s divided by the input's speed limit, for the
+model and for the expert. Latency: median and p95 ms per plan, prompt and generated tokens, with the instruction's
+key/value cache and (on a subset) without.
 
     python benchmarks/bench_llm.py --model models/sumo-drive-compact --data data/compact --samples 200
 """
@@ -21,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from agent.instruct.parse import parse_output  # noqa: E402
 from agent.instruct.settings import load_prompts  # noqa: E402
-from agent.llm.model import MODEL_PROMPTS, load_model  # noqa: E402
+from agent.llm.model import load_model, trained_prompts  # noqa: E402
 from agent.planners.llm import instruction_prefix, make_decoder  # noqa: E402
 from agent.types import PLAN_TIMES  # noqa: E402
 
@@ -32,6 +34,21 @@ def history_speed(input_text: str, settings) -> float:
     line = next(line for line in input_text.splitlines() if line.startswith(head))
     last = json.loads(line[len(head):])[-1]
     return float(np.hypot(last[0], last[1]) / 0.5)
+
+
+def speed_limit(input_text: str, settings) -> float | None:
+    """The input's speed limit (m/s), None when it has none."""
+    head, tail = settings.input["speed_limit"].split("{limit}")
+    line = next((line for line in input_text.splitlines() if line.startswith(head)), None)
+    return float(line[len(head):len(line) - len(tail)]) if line else None
+
+
+def limit_ratio(poses: np.ndarray, limit: float | None) -> float | None:
+    """Mean speed of a 16-pose plan over its 8 s (path length / time) divided by the limit."""
+    if not limit:
+        return None
+    path = np.linalg.norm(np.diff(np.vstack([[0.0, 0.0], poses[:, :2]]), axis=0), axis=1).sum()
+    return float(path / PLAN_TIMES[-1] / limit)
 
 
 def errors(poses: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
@@ -53,12 +70,12 @@ def main() -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     lm = load_model(args.model, args.adapter)
-    prompts = args.model / MODEL_PROMPTS
-    settings = load_prompts(prompts if prompts.is_file() else None)
+    settings = load_prompts(trained_prompts(args.model, args.adapter))
     rows = [json.loads(line) for line in (args.data / "test.jsonl").read_text().splitlines() if line.strip()]
     rows = random.Random(0).sample(rows, min(args.samples, len(rows)))
     decoder = make_decoder(lm, settings, instruction_prefix(settings))
     model_err, cv_err, latency, prompt_tokens, new_tokens, agree, failures = [], [], [], [], [], [], []
+    model_ratio, expert_ratio = [], []
     for row in rows:
         truth = parse_output(row["output"], settings)
         gen = decoder.generate(settings.prompt(row["instruction"], row["input"]))
@@ -73,16 +90,22 @@ def main() -> int:
             failures.append(got.reason)
             continue
         model_err.append(errors(got.poses, truth.poses))
+        limit = speed_limit(row["input"], settings)
+        if limit:
+            model_ratio.append(limit_ratio(got.poses, limit))
+            expert_ratio.append(limit_ratio(truth.poses, limit))
         agree.append(got.chain is not None and truth.chain is not None and got.chain.final == truth.chain.final)
     uncached = make_decoder(lm, settings)
     latency_uncached = [1000 * uncached.generate(settings.prompt(r["instruction"], r["input"])).latency_s
                         for r in rows[:args.uncached]]
     m, c = np.array(model_err).reshape(-1, 2), np.array(cv_err)
     result = {
-        "model": str(args.model), "samples": len(rows), "parsed": len(model_err), "parse_failures": failures[:5],
+        "model": str(args.model), "adapter": str(args.adapter) if args.adapter else None, "samples": len(rows), "parsed": len(model_err), "parse_failures": failures[:5],
         "ade_m": float(m[:, 0].mean()) if len(m) else None, "fde_m": float(m[:, 1].mean()) if len(m) else None,
         "cv_ade_m": float(c[:, 0].mean()), "cv_fde_m": float(c[:, 1].mean()),
         "final_action_agreement": float(np.mean(agree)) if agree else None,
+        "speed_over_limit_median": float(np.median(model_ratio)) if model_ratio else None,
+        "expert_speed_over_limit_median": float(np.median(expert_ratio)) if expert_ratio else None,
         "latency_ms_median": float(np.median(latency)), "latency_ms_p95": float(np.percentile(latency, 95)),
         "latency_ms_median_uncached": float(np.median(latency_uncached)) if latency_uncached else None,
         "prompt_tokens_median": float(np.median(prompt_tokens)),

@@ -114,3 +114,15 @@ def test_model_code_in_the_directory_never_runs(tiny_base, tmp_path):
     except ModelError as exc:
         assert str(evil) in str(exc) and "\n" not in str(exc)
     assert not marker.exists()
+
+
+def test_trained_prompts_prefer_the_adapter_then_the_model(tmp_path):
+    from agent.llm.model import trained_prompts
+    model, adapter = tmp_path / "model", tmp_path / "adapter"
+    model.mkdir()
+    adapter.mkdir()
+    assert trained_prompts(model, adapter) is None
+    (model / "prompts.yaml").write_text("m")
+    assert trained_prompts(model, adapter) == model / "prompts.yaml" == trained_prompts(model)
+    (adapter / "prompts.yaml").write_text("a")
+    assert trained_prompts(model, adapter) == adapter / "prompts.yaml"

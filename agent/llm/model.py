@@ -99,6 +99,12 @@ def _one_line(exc: BaseException) -> str:
     return (text[0] if text else type(exc).__name__)[:200]
 
 
+def trained_prompts(model: str | Path, adapter: str | Path | None = None) -> Path | None:
+    """The prompts file the adapter, else the model, was trained with (None when neither directory has one)."""
+    dirs = [Path(d) for d in (adapter, model) if d is not None]
+    return next((d / MODEL_PROMPTS for d in dirs if (d / MODEL_PROMPTS).is_file()), None)
+
+
 def load_model(path: str | Path, adapter: str | Path | None = None, *, device: str | torch.device | None = None,
                dtype: str | torch.dtype | None = None) -> LanguageModel:
     """Load the model in `path` (and the LoRA adapter in `adapter`) in eval mode on the chosen device and dtype."""

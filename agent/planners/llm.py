@@ -132,7 +132,7 @@ class LLMPlanner:
     def __init__(self, model: str | Path | None = None, adapter: str | Path | None = None, mode: str = "shield",
                  prompts: str | Path | None = None, device: str | None = None, dtype: str | None = None,
                  limits: KinematicLimits = KinematicLimits()):
-        from agent.llm.model import MODEL_PROMPTS, load_model
+        from agent.llm.model import load_model, trained_prompts
 
         if mode not in self.MODES:
             raise ValueError(f"unknown LLM planner mode '{mode}' (choose from {', '.join(self.MODES)})")
@@ -143,9 +143,8 @@ class LLMPlanner:
         if self.lm.device.type == "cpu" and sum(p.numel() for p in self.lm.model.parameters()) < SMALL_MODEL:
             import torch
             torch.set_num_threads(1)  # a small model is dispatch-bound: more threads only contend (see BENCHMARKS)
-        if prompts is None:  # the prompts the adapter, else the model, was trained with
-            trained = [d / MODEL_PROMPTS for d in (Path(adapter) if adapter else None, model) if d is not None]
-            prompts = next((p for p in trained if p.is_file()), None)
+        if prompts is None:
+            prompts = trained_prompts(model, adapter)
         self.settings = load_prompts(prompts)
         self.limits = limits
         self.rule = RulePlanner(prompts=self.settings)
