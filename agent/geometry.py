@@ -109,35 +109,42 @@ def wheelbase(length: float) -> float:
 
 
 # ---------------------------------------------------------------- oriented boxes
+_CORNER_SIGNS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])  # corners in units of (hl, hw)
+
+
 def box_corners(x, y, yaw, length, width) -> np.ndarray:
     """Corners (..., 4, 2) of oriented boxes, counter-clockwise from front-left. Inputs broadcast."""
-    x, y, yaw, length, width = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, yaw, length, width)))
-    c, s = np.cos(yaw), np.sin(yaw)
-    hl, hw = 0.5 * length, 0.5 * width
-    local = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])  # (4, 2) in units of (hl, hw)
-    lx = local[:, 0] * hl[..., None]
-    ly = local[:, 1] * hw[..., None]
-    cx = x[..., None] + lx * c[..., None] - ly * s[..., None]
-    cy = y[..., None] + lx * s[..., None] + ly * c[..., None]
+    x, y, yaw, length, width = (np.asarray(v, dtype=float) for v in (x, y, yaw, length, width))
+    c, s = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
+    lx = _CORNER_SIGNS[:, 0] * (0.5 * length)[..., None]
+    ly = _CORNER_SIGNS[:, 1] * (0.5 * width)[..., None]
+    cx = x[..., None] + lx * c - ly * s
+    cy = y[..., None] + lx * s + ly * c
+    if cx.shape != cy.shape:
+        cx, cy = np.broadcast_arrays(cx, cy)
     return np.stack([cx, cy], axis=-1)
 
 
 def _axes(corners: np.ndarray) -> np.ndarray:
-    """The two edge normals (..., 2, 2) of boxes given by their corners."""
-    e1 = corners[..., 1, :] - corners[..., 0, :]
-    e2 = corners[..., 2, :] - corners[..., 1, :]
-    axes = np.stack([e1, e2], axis=-2)
-    return axes / np.maximum(np.linalg.norm(axes, axis=-1, keepdims=True), 1e-12)
+    """The two unit edge directions (..., 2, 2) of boxes given by their corners (each the other edge's normal)."""
+    e = corners[..., 1:3, :] - corners[..., 0:2, :]  # corner 0 -> 1, corner 1 -> 2
+    return e / np.maximum(np.sqrt((e * e).sum(-1, keepdims=True)), 1e-12)
+
+
+def _separated(axes: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether point sets a and b (..., C, 2) lie apart along one of the axes (..., K, 2). Inputs broadcast."""
+    pa = np.einsum("...kd,...cd->...kc", axes, a)
+    pb = np.einsum("...kd,...cd->...kc", axes, b)
+    return ((pa.max(-1) < pb.min(-1)) | (pb.max(-1) < pa.min(-1))).any(-1)
 
 
 def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Whether oriented boxes overlap (separating-axis test). a, b: corners (..., 4, 2), broadcast; touching counts."""
-    a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
-    axes = np.concatenate([_axes(a), _axes(b)], axis=-2)  # (..., 4, 2)
-    pa = np.einsum("...kd,...cd->...kc", axes, a)  # (..., 4 axes, 4 corners)
-    pb = np.einsum("...kd,...cd->...kc", axes, b)
-    separated = (pa.max(-1) < pb.min(-1)) | (pb.max(-1) < pa.min(-1))
-    return ~separated.any(-1)
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    axes_a, axes_b = _axes(a), _axes(b)
+    if axes_a.shape != axes_b.shape:
+        axes_a, axes_b = np.broadcast_arrays(axes_a, axes_b)
+    return ~_separated(np.concatenate([axes_a, axes_b], axis=-2), a, b)
 
 
 def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -165,17 +172,12 @@ def bumper_lines(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def segment_hits_box(seg: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """Whether a segment (..., 2, 2) touches or enters an oriented box (..., 4, 2)."""
-    seg = np.asarray(seg, dtype=float)
+    seg, corners = np.asarray(seg, dtype=float), np.asarray(corners, dtype=float)
     d = seg[..., 1, :] - seg[..., 0, :]
     normal = np.stack([-d[..., 1], d[..., 0]], axis=-1)
-    degenerate_box = np.concatenate([seg, seg], axis=-2)  # a zero-width box along the segment
-    # SAT with the segment as a degenerate box: add its own normal as an axis
-    axes = np.concatenate([_axes(corners), (normal / np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True),
-                                                                 1e-12))[..., None, :]], axis=-2)
-    pa = np.einsum("...kd,...cd->...kc", axes, degenerate_box)
-    pb = np.einsum("...kd,...cd->...kc", axes, corners)
-    separated = (pa.max(-1) < pb.min(-1)) | (pb.max(-1) < pa.min(-1))
-    return ~separated.any(-1)
+    normal = normal / np.maximum(np.sqrt((normal * normal).sum(-1, keepdims=True)), 1e-12)
+    # SAT with the segment as a degenerate (zero-width) box: the box's axes and the segment's own normal
+    return ~_separated(np.concatenate([_axes(corners), normal[..., None, :]], axis=-2), seg, corners)
 
 
 # ---------------------------------------------------------------- polylines

@@ -693,65 +693,77 @@ class RulePlanner:
         dt = cfg.dt
         half_l = 0.5 * length
         g_len = len(line_geo[0]["g"])
-        # per-proposal lookups as flat arrays (line grid starts at u = 0)
-        vprof = np.stack([refs[j].vprof[refs[j].i0:refs[j].i0 + g_len] for j in range(len(refs))])
-        g_all = np.stack([lg["g"] for lg in line_geo])
-        vprof_flat, g_flat = vprof.ravel(), g_all.ravel()
-        off_v = p_path * g_len
-        off_g = p_line * g_len
+        # per-proposal lookups on the line grid (starts at u = 0), one row of g_len per proposal, stacked so that
+        # one fancy index per step reads all three: desired speed, next grid point's speed cap, d(arc)/du
+        vprof = np.stack([refs[j].vprof[refs[j].i0:refs[j].i0 + g_len] for j in range(len(refs))])[p_path]
+        g_all = np.stack([lg["g"] for lg in line_geo])[p_line]
+        v_des_all = np.maximum(p_frac[:, None] * vprof, 0.1)
+        vp_next_all = np.concatenate([vprof[:, 1:], vprof[:, -1:]], axis=1)
+        table = np.stack([v_des_all, vp_next_all, g_all], axis=-1).reshape(-1, 3)
+        row_off = np.arange(n_p) * g_len
         static_u = np.array([refs[j].static_u for j in p_path])
 
-        # agents per proposal: (K + 1, P, A) arrays
+        # agents per proposal: (K + 1, P, A) arrays; outside the corridor the rear is inf (never a leader)
         agent = self._agent_tensors(refs, lines, proj, p_line, p_path, width, n_steps)
+        if agent is not None:
+            rear_in = np.where(agent["corr"], agent["rear"], np.inf)
+            front_a, v_a = agent["front"], agent["v"]
+            s0_a = agent["s0"]
+            s0_uniform = bool((s0_a == cfg.idm_s0).all())
 
+        s0 = cfg.idm_s0
+        jerk_down, jerk_up = cfg.jerk_down * dt, cfg.jerk_up * dt
+        hold_a = -cfg.hold_speed / cfg.hold_time
         u = np.zeros(n_p)
         v = np.full(n_p, v0)
         a_prev = np.full(n_p, float(np.clip(a0, -cfg.max_decel, cfg.idm_a_max)))
-        U = np.zeros((n_p, n_steps + 1))
-        V = np.zeros((n_p, n_steps + 1))
-        A = np.zeros((n_p, n_steps))
-        V[:, 0] = v
+        UT = np.zeros((n_steps + 1, n_p))  # time-major while stepping (contiguous rows), transposed at the end
+        VT = np.zeros((n_steps + 1, n_p))
+        AT = np.zeros((n_steps, n_p))
+        VT[0] = v
         ar = np.arange(n_p)
+        v_lead = np.zeros(n_p)
         for k in range(n_steps):
             i = np.minimum((u / du).astype(np.intp), g_len - 2)
-            vp = vprof_flat[off_v + i]
-            vp_next = vprof_flat[off_v + i + 1]
+            vals = table[row_off + i]
+            v_des, vp_next, g = vals[:, 0], vals[:, 1], vals[:, 2]
             front = u + half_l
             gap = static_u - front
-            v_lead = np.zeros(n_p)
             if agent is not None:
-                ga = agent["rear"][k] - front[:, None]
-                m = agent["corr"][k] & (agent["front"][k] > front[:, None])
-                ga = np.where(m, ga, np.inf)
+                col = front[:, None]
+                ga = np.where(front_a[k] > col, rear_in[k] - col, np.inf)
                 j = ga.argmin(axis=1)
                 g_ag = ga[ar, j]
                 closer = g_ag < gap
                 gap = np.where(closer, g_ag, gap)
-                v_lead = np.where(closer, agent["v"][k][ar, j], 0.0)
-            v_des = np.maximum(p_frac * vp, 0.1)
-            s0 = cfg.idm_s0
-            if agent is not None:
-                s0 = np.where(closer & (v_lead < cfg.blocked_speed), agent["s0"][ar, j], cfg.idm_s0)
+                v_lead = np.where(closer, v_a[k][ar, j], 0.0)
+                if not s0_uniform:
+                    s0 = np.where(closer & (v_lead < cfg.blocked_speed), s0_a[ar, j], cfg.idm_s0)
             a = kin.idm_accel(v, v_des, gap, v_lead, a_max=cfg.idm_a_max, b=cfg.idm_b, s0=s0,
                               t_headway=cfg.idm_headway, delta=cfg.idm_delta)
-            a = np.minimum(np.maximum(a, np.maximum(a_prev - cfg.jerk_down * dt, -cfg.max_decel)),
-                           np.minimum(a_prev + cfg.jerk_up * dt, cfg.idm_a_max))
+            a = np.minimum(np.maximum(a, np.maximum(a_prev - jerk_down, -cfg.max_decel)),
+                           np.minimum(a_prev + jerk_up, cfg.idm_a_max))
             a = np.minimum(a, np.maximum((vp_next - v) / dt, -cfg.overspeed_decel))
             # standstill: crawling the last centimetres of an IDM approach is not worth it: stop and hold
-            hold = (v < cfg.hold_speed) & (gap - s0 < cfg.hold_gap) & (v_lead < cfg.hold_speed)
-            a = np.where(hold, np.minimum(a, -cfg.hold_speed / cfg.hold_time), a)
+            slow = v < cfg.hold_speed
+            if slow.any():
+                hold = slow & (gap - s0 < cfg.hold_gap) & (v_lead < cfg.hold_speed)
+                a = np.where(hold, np.minimum(a, hold_a), a)
             v_new = v + a * dt
+            dist = 0.5 * (v + v_new) * dt
             stop = v_new <= 0.0
-            dist = np.where(stop, np.where(a < 0, v * v / (2 * np.maximum(-a, 1e-9)), 0.0), 0.5 * (v + v_new) * dt)
-            v_new = np.maximum(v_new, 0.0)
-            a_eff = (v_new - v) / dt
-            a_prev = np.where(v_new <= 0.0, np.maximum(a, 0.0), a)
-            g = g_flat[off_g + i]
+            if stop.any():  # stopping within the step: the braking distance, not the mean speed's
+                dist = np.where(stop, np.where(a < 0, v * v / (2 * np.maximum(-a, 1e-9)), 0.0), dist)
+                v_new = np.maximum(v_new, 0.0)
+                a_prev = np.where(stop, np.maximum(a, 0.0), a)
+            else:
+                a_prev = a
+            AT[k] = (v_new - v) / dt
             u = u + dist / g
             v = v_new
-            U[:, k + 1] = u
-            V[:, k + 1] = v
-            A[:, k] = a_eff
+            UT[k + 1] = u
+            VT[k + 1] = v
+        U, V, A = (np.ascontiguousarray(x.T) for x in (UT, VT, AT))
         # poses along each proposal's line
         i = np.minimum((U / du).astype(np.intp), g_len - 2)
         w = U / du - i
