@@ -68,10 +68,22 @@ def loop_steps_per_second(config: EpisodeConfig) -> tuple[float, Episode]:
 
 
 def profile_parts(config: EpisodeConfig) -> dict[str, float]:
-    """Seconds per step spent in each part of the loop (cumulative, from cProfile)."""
+    """Seconds per driving step spent in each part of the loop (cumulative, from cProfile). Profiling starts at the
+    first plan, so the steps SUMO drives the ego before the take-over are not charged to the driving steps."""
     profiler = cProfile.Profile()
-    profiler.enable()
-    result = Episode(config, make_planner("rule")).run()
+
+    class StartAtFirstPlan:
+        def on_plan(self, scene, plan, origin):
+            if not getattr(self, "started", False):
+                self.started = True
+                profiler.enable()
+
+        def on_step(self, frame, events):
+            pass
+
+    episode = Episode(config, make_planner("rule"))
+    episode.observers = (StartAtFirstPlan(),)
+    result = episode.run()
     profiler.disable()
     stats = pstats.Stats(profiler).stats
     steps = max(result.metrics.get("steps", 1), 1)
