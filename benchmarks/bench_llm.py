@@ -61,6 +61,8 @@ def main() -> int:
     ap.add_argument("--model", type=Path, required=True)
     ap.add_argument("--adapter", type=Path, default=None)
     ap.add_argument("--data", type=Path, required=True, help="dataset folder with test.jsonl")
+    ap.add_argument("--prompts", type=Path, default=None,
+                    help="prompts file (default: the one the adapter or model was trained with)")
     ap.add_argument("--samples", type=int, default=200)
     ap.add_argument("--uncached", type=int, default=20, help="samples also timed without the prefix cache")
     ap.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
@@ -69,8 +71,8 @@ def main() -> int:
     import torch
     if args.threads:
         torch.set_num_threads(args.threads)
-    lm = load_model(args.model, args.adapter)
-    settings = load_prompts(trained_prompts(args.model, args.adapter))
+    lm = load_model(args.model, args.adapter, merge=True)  # as the planner loads it
+    settings = load_prompts(args.prompts or trained_prompts(args.model, args.adapter))
     rows = [json.loads(line) for line in (args.data / "test.jsonl").read_text().splitlines() if line.strip()]
     rows = random.Random(0).sample(rows, min(args.samples, len(rows)))
     decoder = make_decoder(lm, settings, instruction_prefix(settings))

@@ -72,8 +72,12 @@ def test_lora_adapter_grows_the_vocabulary_and_loads_with_it(tiny_compact_model,
     # two loads of base + adapter give the same logits (the added rows come from the adapter, not from chance)
     again = load_model(tiny_compact_model, out, dtype="fp32")
     batch = adapted.tokenizer(sentence, return_tensors="pt")
+    merged = load_model(tiny_compact_model, out, dtype="fp32", merge=True)  # as the planner loads it
     with torch.no_grad():
-        assert torch.equal(adapted.model(**batch).logits, again.model(**batch).logits)
+        logits = adapted.model(**batch).logits
+        assert torch.equal(logits, again.model(**batch).logits)
+        assert torch.allclose(merged.model(**batch).logits, logits, atol=1e-4)
+    assert type(merged.model).__name__ == "LlamaForCausalLM"
 
 
 def test_an_adapter_without_added_tokens_keeps_the_base_tokenizer(tiny_compact_model, tmp_path):

@@ -106,8 +106,10 @@ def trained_prompts(model: str | Path, adapter: str | Path | None = None) -> Pat
 
 
 def load_model(path: str | Path, adapter: str | Path | None = None, *, device: str | torch.device | None = None,
-               dtype: str | torch.dtype | None = None) -> LanguageModel:
-    """Load the model in `path` (and the LoRA adapter in `adapter`) in eval mode on the chosen device and dtype."""
+               dtype: str | torch.dtype | None = None, merge: bool = False) -> LanguageModel:
+    """Load the model in `path` (and the LoRA adapter in `adapter`) in eval mode on the chosen device and dtype.
+    `merge` folds the adapter into the base weights (inference only: the same logits to about 1e-4, without the
+    adapter layers' extra work per token)."""
     path = check_model_dir(path)
     device = choose_device(device)
     dtype = choose_dtype(device, dtype)
@@ -122,6 +124,8 @@ def load_model(path: str | Path, adapter: str | Path | None = None, *, device: s
     base_id = base_identity(model.config)
     if adapter is not None:
         model, tokenizer = load_adapter(model, tokenizer, adapter, base_id)
+        if merge:
+            model = model.merge_and_unload()
     model.to(device).eval()
     return LanguageModel(model, tokenizer, device, dtype, base_id, path, Path(adapter) if adapter else None)
 

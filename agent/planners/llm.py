@@ -139,7 +139,7 @@ class LLMPlanner:
         self.mode = mode
         self.name = {"shield": "llm", "raw": "llm-raw", "hybrid": "hybrid"}[mode]
         model = Path(model) if model is not None else DEFAULT_MODEL
-        self.lm = load_model(model, adapter, device=device, dtype=dtype)
+        self.lm = load_model(model, adapter, device=device, dtype=dtype, merge=True)
         if self.lm.device.type == "cpu" and sum(p.numel() for p in self.lm.model.parameters()) < SMALL_MODEL:
             import torch
             torch.set_num_threads(1)  # a small model is dispatch-bound: more threads only contend (see BENCHMARKS)
