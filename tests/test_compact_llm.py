@@ -104,3 +104,12 @@ def test_constrained_decoding_always_gives_sixteen_poses(tiny_compact_model):
     assert gen.finish == "stop"
     assert result.ok, result.reason
     assert result.poses.shape == (16, 3)
+
+
+def test_constrained_decoding_needs_whole_decimal_numbers_as_tokens():
+    from agent.llm.constrained import PoseGrammar
+    forced = ["[[", ",", "],[", "]]", "\n"]
+    digits_only = nt.make_tokenizer(list(nt.SPECIALS) + forced + list("0123456789"))  # as SmolLM2 splits numbers
+    assert not PoseGrammar.supports(digits_only)
+    assert PoseGrammar.supports(nt.make_tokenizer(list(nt.SPECIALS) + forced + ["0.5", "1.25"]))
+    assert not PoseGrammar.supports(nt.make_tokenizer(list(nt.SPECIALS) + forced[:-1] + ["0.5"]))

@@ -24,6 +24,7 @@ from agent.llm.numeric_tokenizer import is_number
 from agent.types import PLAN_POSES
 
 OPEN, SEP, NEXT, CLOSE = "[[", ",", "],[", "]]"
+FORCED = (OPEN, SEP, NEXT, CLOSE, "\n")  # the tokens the grammar writes itself
 
 
 def _decimals(piece: str) -> int:
@@ -35,7 +36,7 @@ class PoseGrammar:
 
     def __init__(self, tokenizer, settings: PromptSettings):
         vocab = tokenizer.get_vocab()
-        missing = [p for p in (OPEN, SEP, NEXT, CLOSE, "\n") if p not in vocab]
+        missing = [p for p in FORCED if p not in vocab]
         if missing:
             raise ValueError(f"the tokenizer has no token {missing[0]!r}: constrained decoding needs one token "
                              f"per number and bracket group")
@@ -57,9 +58,10 @@ class PoseGrammar:
 
     @staticmethod
     def supports(tokenizer) -> bool:
-        """Whether the tokenizer has the bracket-group and number tokens the grammar needs."""
+        """Whether the tokenizer has the forced tokens and whole decimal numbers as tokens (a tokenizer that
+        splits numbers into digits, such as SmolLM2's, does not)."""
         vocab = tokenizer.get_vocab()
-        return all(p in vocab for p in (OPEN, SEP, NEXT, CLOSE)) and any(is_number(p) for p in vocab)
+        return all(p in vocab for p in FORCED) and any("." in p and is_number(p) for p in vocab)
 
     def slots(self):
         """('token', id) for forced tokens and ('position' | 'yaw', None) for numbers, in order."""
