@@ -123,3 +123,17 @@ def test_the_bundled_model_answers_with_a_chain_and_a_trajectory():
     got, expert = parse_output(gen.text, p.settings), parse_output(row["output"], p.settings)
     assert got.ok and got.chain.preliminary == "straight" and got.chain.light == "unknown"
     assert np.abs(got.poses[:, :2] - expert.poses[:, :2]).max() < 5.0  # cruising at 13.9 m/s, as the expert
+
+
+def test_the_bundled_cautious_adapter_reads_its_instruction():
+    """The LoRA adapter for "speed limit (70%)" loads onto the bundled model with its own prompts and tokenizer."""
+    from agent.instruct.parse import parse_output
+    from agent.planners.llm import DEFAULT_MODEL
+
+    p = LLMPlanner(DEFAULT_MODEL, DEFAULT_MODEL.parent / "sumo-drive-compact-cautious")
+    assert p.settings.rules.speed_limit_fraction == 0.7 and "speed limit (70%)" in p.instruction
+    tok = p.lm.tokenizer
+    assert tok.unk_token_id not in tok(p.instruction)["input_ids"]
+    row = json.loads(FIXTURE.read_text().splitlines()[0])
+    got = parse_output(p.decoder.generate(p.settings.prompt(p.instruction, row["input"])).text, p.settings)
+    assert got.ok and got.chain is not None
