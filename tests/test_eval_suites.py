@@ -111,3 +111,11 @@ def test_of_types_keeps_only_those_types_and_names_an_unknown_one():
     assert list(cut.scenarios) == [s for s in suite.scenarios if s.type in cut.types()]
     with pytest.raises(ConfigError, match="no scenario type 'flying'.*it has: behind_long_vehicle"):
         of_types(suite, ["high_magnitude_speed", "flying"])
+
+
+def test_the_bundled_hard_suite_has_the_random_suites_types_and_sizes():
+    hard, rand = load_suite("sumo14-hard"), load_suite("sumo14-random")
+    assert hard.types() == rand.types() and len(hard.types()) == 14
+    count = lambda suite, t: sum(s.type == t for s in suite.scenarios)  # noqa: E731
+    assert all(count(hard, t) == count(rand, t) for t in rand.types())
+    assert len(set(hard.scenarios)) == len(hard.scenarios)
