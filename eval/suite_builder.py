@@ -84,8 +84,10 @@ def smoke(candidates: list[tuple[Scenario, list[str]]], size: int = SMOKE_SIZE) 
 
 
 def hardest(pool: Suite, records: list[dict], per_type: int) -> list[Scenario]:
-    """Per type, the per_type scenarios of the pool with the lowest rule-planner R-CLS (ties by id)."""
-    score = {r["scenario_id"]: episode_value(r, "cls") for r in records if r.get("kind") == "episode"}
+    """Per type, the per_type scenarios of the pool with the lowest rule-planner R-CLS (ties by id). A scenario
+    whose run failed (a simulator crash, a timeout) is left out: that measures SUMO, not the planner."""
+    score = {r["scenario_id"]: episode_value(r, "cls") for r in records
+             if r.get("kind") == "episode" and r.get("status") == "ok"}
     out = []
     for stype in SCENARIO_TYPES:
         of_type = [sc for sc in pool.scenarios if sc.type == stype and sc.id in score]

@@ -119,3 +119,12 @@ def test_the_bundled_hard_suite_has_the_random_suites_types_and_sizes():
     count = lambda suite, t: sum(s.type == t for s in suite.scenarios)  # noqa: E731
     assert all(count(hard, t) == count(rand, t) for t in rand.types())
     assert len(set(hard.scenarios)) == len(hard.scenarios)
+
+
+def test_hardest_takes_the_lowest_scores_and_leaves_out_failed_runs():
+    from eval.suite_builder import hardest
+    pool = Suite("pool", "", tuple(Scenario("starting_left_turn", "grid", "zigzag", seed, 200.0) for seed in range(4)))
+    records = [{"kind": "episode", "scenario_id": sc.id, "status": "ok", "scores": {"cls": cls}}
+               for sc, cls in zip(pool.scenarios, (0.9, 0.5, 0.7, 0.0))]
+    records[3] = {"kind": "episode", "scenario_id": pool.scenarios[3].id, "status": "crash", "scores": None}
+    assert hardest(pool, records, 2) == [pool.scenarios[1], pool.scenarios[2]]

@@ -53,8 +53,6 @@ scenarios:
   - {type: following_lane_with_lead, network: intersection, route: north_straight, seed: 7, start: 189.3}
   - {type: following_lane_with_lead, network: arterial, route: westbound, seed: 8, start: 222.3}
   - {type: following_lane_with_lead, network: arterial, route: eastbound, seed: 6, start: 199.3}
-  - {type: changing_lane, network: roundabout, route: north_exit2, seed: 5, start: 139.3}
-  - {type: changing_lane, network: roundabout, route: west_exit2, seed: 2, start: 170.3}
   - {type: changing_lane, network: roundabout, route: west_exit2, seed: 8, start: 173.3}
   - {type: changing_lane, network: grid, route: west_left_north, seed: 2, start: 263.3}
   - {type: changing_lane, network: highway, route: onramp_merge, seed: 0, start: 147.3}
@@ -63,6 +61,8 @@ scenarios:
   - {type: changing_lane, network: arterial, route: eastbound_turn_north, seed: 8, start: 261.3}
   - {type: changing_lane, network: highway, route: mainline, seed: 3, start: 97.3}
   - {type: changing_lane, network: grid, route: zigzag, seed: 0, start: 252.3}
+  - {type: changing_lane, network: roundabout, route: north_exit2, seed: 7, start: 130.3}
+  - {type: changing_lane, network: roundabout, route: west_exit2, seed: 7, start: 158.3}
   - {type: near_multiple_vehicles, network: arterial, route: westbound, seed: 7, start: 257.3}
   - {type: near_multiple_vehicles, network: intersection, route: south_left, seed: 5, start: 218.3}
   - {type: near_multiple_vehicles, network: intersection, route: east_straight, seed: 4, start: 225.3}
