@@ -113,8 +113,8 @@ class EgoReading:
 
 
 @dataclass(frozen=True, slots=True)
-class VehicleRecord:
-    """One background vehicle at one step, recorded for log replay (box-centre pose, SI units)."""
+class RecordedPose:
+    """One road user at one step, recorded for log replay (box-centre pose as the Scene reads it, SI units)."""
 
     id: str
     type_id: str
@@ -123,23 +123,20 @@ class VehicleRecord:
     yaw: float
     speed: float
     length: float
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleRecord(RecordedPose):
+    """A background vehicle, with the route it was added on."""
+
     route: tuple[str, ...]
 
 
 @dataclass(frozen=True, slots=True)
-class PersonRecord:
-    """One person at one step, recorded for log replay (box-centre pose as the Scene reads it, SI units).
-
-    `length` is the person type's (the Scene sizes persons per type); `edge` is the edge (sidewalk, crossing or
+class PersonRecord(RecordedPose):
+    """A person; `length` is its type's (the Scene sizes persons per type), `edge` the edge (sidewalk, crossing or
     walking area) SUMO had it on, which decides whether the ego's context subscription sees it."""
 
-    id: str
-    type_id: str
-    x: float
-    y: float
-    yaw: float
-    speed: float
-    length: float
     edge: str
 
 
