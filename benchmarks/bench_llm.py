@@ -43,10 +43,8 @@ def speed_limit(input_text: str, settings) -> float | None:
     return float(line[len(head):len(line) - len(tail)]) if line else None
 
 
-def limit_ratio(poses: np.ndarray, limit: float | None) -> float | None:
+def limit_ratio(poses: np.ndarray, limit: float) -> float:
     """Mean speed of a 16-pose plan over its 8 s (path length / time) divided by the limit."""
-    if not limit:
-        return None
     path = np.linalg.norm(np.diff(np.vstack([[0.0, 0.0], poses[:, :2]]), axis=0), axis=1).sum()
     return float(path / PLAN_TIMES[-1] / limit)
 
