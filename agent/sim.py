@@ -158,6 +158,13 @@ def replay_free_demand(sumocfg: str | Path, out_path: Path) -> Path:
     return out_path
 
 
+def box_pose(front: tuple[float, float], sumo_angle: float, length: float) -> tuple[float, float, float]:
+    """(x, y, yaw) of a box centre from SUMO's front position and angle (vehicles and persons alike)."""
+    yaw = geometry.sumo_angle_to_yaw(sumo_angle)
+    cx, cy = geometry.front_bumper_to_center(front[0], front[1], yaw, length)
+    return float(cx), float(cy), float(yaw)
+
+
 class Simulation:
     """One running SUMO simulation (libsumo allows one per process)."""
 
@@ -294,10 +301,8 @@ class Simulation:
 
     def read_ego(self) -> EgoReading:
         v = self._sim.vehicle
-        fx, fy = v.getPosition(EGO_ID)
-        yaw = geometry.sumo_angle_to_yaw(v.getAngle(EGO_ID))
         length = float(v.getLength(EGO_ID))
-        cx, cy = geometry.front_bumper_to_center(fx, fy, yaw, length)
+        cx, cy, yaw = box_pose(v.getPosition(EGO_ID), v.getAngle(EGO_ID), length)
         return EgoReading(x=cx, y=cy, yaw=yaw, speed=float(v.getSpeed(EGO_ID)), lane_id=v.getLaneID(EGO_ID),
                           lane_pos=float(v.getLanePosition(EGO_ID)), road_id=v.getRoadID(EGO_ID), length=length,
                           width=float(v.getWidth(EGO_ID)))
@@ -356,12 +361,10 @@ class Simulation:
             r = results[obj_id]
             if obj_id == EGO_ID or tc.VAR_POSITION not in r:
                 continue  # libsumo also files stray type entries in the person context results
-            yaw = geometry.sumo_angle_to_yaw(r[tc.VAR_ANGLE])
             is_vehicle = tc.VAR_VEHICLECLASS in r
             length, width = (float(r[tc.VAR_LENGTH]), float(r[tc.VAR_WIDTH])) if is_vehicle else \
                 self._person_size(obj_id)
-            fx, fy = r[tc.VAR_POSITION]
-            cx, cy = geometry.front_bumper_to_center(fx, fy, yaw, length)  # persons too: SUMO uses the front
+            cx, cy, yaw = box_pose(r[tc.VAR_POSITION], r[tc.VAR_ANGLE], length)  # persons too: SUMO uses the front
             out.append(RawNeighbor(
                 id=obj_id, kind="vehicle" if is_vehicle else "person",
                 vclass=r[tc.VAR_VEHICLECLASS] if is_vehicle else "pedestrian", x=cx, y=cy, yaw=yaw,
@@ -394,12 +397,10 @@ class Simulation:
         v = self._sim.vehicle
         out = []
         for vid in sorted(v.getIDList()):
-            fx, fy = v.getPosition(vid)
-            yaw = geometry.sumo_angle_to_yaw(v.getAngle(vid))
             length = float(v.getLength(vid))
-            cx, cy = geometry.front_bumper_to_center(fx, fy, yaw, length)
-            out.append(VehicleRecord(vid, v.getTypeID(vid), float(cx), float(cy), float(yaw), float(v.getSpeed(vid)),
-                                     length, tuple(v.getRoute(vid))))
+            cx, cy, yaw = box_pose(v.getPosition(vid), v.getAngle(vid), length)
+            out.append(VehicleRecord(vid, v.getTypeID(vid), cx, cy, yaw, float(v.getSpeed(vid)), length,
+                                     tuple(v.getRoute(vid))))
         return out
 
     def replay_vehicles(self, records: list[VehicleRecord]) -> None:
@@ -438,12 +439,10 @@ class Simulation:
         p = self._sim.person
         out = []
         for pid in sorted(p.getIDList()):
-            fx, fy = p.getPosition(pid)
-            yaw = geometry.sumo_angle_to_yaw(p.getAngle(pid))
             length = self._person_size(pid)[0]
-            cx, cy = geometry.front_bumper_to_center(fx, fy, yaw, length)
-            out.append(PersonRecord(pid, p.getTypeID(pid), float(cx), float(cy), float(yaw), float(p.getSpeed(pid)),
-                                    length, p.getRoadID(pid)))
+            cx, cy, yaw = box_pose(p.getPosition(pid), p.getAngle(pid), length)
+            out.append(PersonRecord(pid, p.getTypeID(pid), cx, cy, yaw, float(p.getSpeed(pid)), length,
+                                    p.getRoadID(pid)))
         return out
 
     def replay_background(self, records: list[BackgroundRecord]) -> None:
