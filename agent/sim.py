@@ -18,6 +18,7 @@ from agent.roadmap import Lane, RoadMap
 
 STEP_LENGTH = 0.1  # s
 EGO_ID = "ego"
+INSTANT_LATERAL_SPEED = 1000.0  # m/s: SUMO's lateral speed limit for the ego once the planner drives it
 EGO_TYPE = "ego_type"
 EGO_ROUTE = "ego_route"
 CONTEXT_RADIUS = 60.0  # m around the ego in which neighbours are read every step
@@ -293,6 +294,9 @@ class Simulation:
         v.setLaneChangeMode(EGO_ID, 0)
         v.setSpeedFactor(EGO_ID, 2.0)
         v.setMaxSpeed(EGO_ID, 70.0)
+        # A lane change SUMO's driver has begun ends at once: when moveToXY later carries the ego across a lane
+        # line while SUMO's 3 s manoeuvre still runs, libsumo 1.28 segfaults.
+        v.setMaxSpeedLat(EGO_ID, INSTANT_LATERAL_SPEED)
 
     def move_ego(self, x: float, y: float, yaw: float, length: float) -> None:
         """Place the ego's box centre at (x, y) with heading yaw for the next step (moveToXY, keepRoute=2)."""

@@ -83,3 +83,23 @@ def test_drives_a_scenario_that_is_not_bundled(tmp_path):
     assert m["status"] in ("completed", "route_complete")
     assert m["route_progress"] > 50
     assert m["at_fault_collisions"] == 0 and m["offroad_seconds"] == 0
+
+
+TAKE_OVER_MID_LANE_CHANGE = """
+from agent.episode import Episode, EpisodeConfig
+from agent.networks import resolve_network, resolve_route
+from agent.planners import make_planner
+net = resolve_network("grid")
+config = EpisodeConfig(network=net, route=resolve_route(net, "zigzag"), seed=0, duration=2.0, start_time=230.3)
+result = Episode(config, make_planner("rule")).run()
+print(result.status)
+"""
+
+
+def test_taking_over_during_sumos_lane_change_does_not_crash_libsumo():
+    """SUMO's driver is 0.5 s into a lane change at 230.3 s; 0.9 s later the planner's moveToXY carries the ego
+    across the lane line."""
+    result = subprocess.run([sys.executable, "-c", TAKE_OVER_MID_LANE_CHANGE], capture_output=True, text=True,
+                            cwd=REPO, timeout=300)
+    assert result.returncode == 0, f"exit {result.returncode}: {result.stderr[-500:]}"
+    assert result.stdout.strip() == "completed"
