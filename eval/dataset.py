@@ -1,9 +1,16 @@
 """The instruction dataset: expert episodes -> Alpaca-style JSONL (instruction / input / output / meta).
 
 One episode per (network, seed); the seed picks the network's route round-robin. SUMO's driver keeps the ego
-(agent.planners.simple.ExpertPlanner), aiming at the prompts' speed-limit fraction of each lane's limit; an observer keeps the Scene of every 0.5 s planning instant, and a frame
-becomes a sample when the 16 later instants of the same episode (its 8 s future) exist. Each episode's samples go
-to `episodes/NET__sSEED.jsonl` under the output folder as it finishes, so a rerun with the same settings resumes.
+(agent.planners.simple.ExpertPlanner), aiming at the prompts' speed-limit fraction of each lane's limit; an observer
+keeps the Scene of every 0.5 s planning instant, and a frame becomes a sample when the 16 later instants of the same
+episode (its 8 s future) exist.
+
+On-policy data (DAgger): with a `driver` model, the model drives the ego alone (no shield) and every planning instant
+is a sample labelled with the rule planner's plan for that scene, so the data show the states the model's own
+mistakes lead to and how to get out of them.
+
+Each episode's samples go to `episodes/NET__sSEED.jsonl` under the output folder as it finishes, so a rerun with the
+same settings resumes.
 Then: split by seed (seed % 10 == 8 validation, 9 test, else train), drop near-identical frames (identical after
 rounding every number to an integer) within a split, write `train.jsonl`, `validation.jsonl`, `test.jsonl` and
 `summary.json` (samples, tokens with the default tokenizer when installed, final-action balance, speed).
@@ -62,11 +69,14 @@ class DatasetJob:
     duration: float = 30.0  # s of expert driving after the warm-up, per episode
     warmup: float = 3.0
     workers: int = 2
+    driver: Path | None = None  # a model directory: it drives, the rule planner labels (on-policy data)
 
     def fingerprint(self) -> str:
-        """What makes shards reusable: the prompts file's text, the options and the episode lengths."""
+        """What makes shards reusable: the prompts file's text, the options, the episode lengths, the driver."""
         spec = {"prompts": self.prompts.read_text(encoding="utf-8"), "options": asdict(self.options),
                 "duration": self.duration, "warmup": self.warmup}
+        if self.driver is not None:
+            spec["driver"] = hashlib.sha256((self.driver / "model.safetensors").read_bytes()).hexdigest()
         return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -81,6 +91,21 @@ class SceneCollector:
 
     def on_step(self, frame, events) -> None:
         pass
+
+
+class RuleLabeller(SceneCollector):
+    """A SceneCollector that also keeps the rule planner's plan for every scene (the on-policy labels)."""
+
+    def __init__(self, settings: PromptSettings) -> None:
+        from agent.planners.rule import RulePlanner
+
+        super().__init__()
+        self.rule = RulePlanner(prompts=settings)
+        self.labels: list[np.ndarray] = []
+
+    def on_plan(self, scene: Scene, plan: Plan | None, origin: tuple[float, float, float]) -> None:
+        super().on_plan(scene, plan, origin)
+        self.labels.append(self.rule.plan(scene).poses)
 
 
 # ---------------------------------------------------------------- samples of one episode
@@ -129,10 +154,29 @@ def dedupe_key(record: dict) -> str:
     return hashlib.blake2b(coarse.encode(), digest_size=8).hexdigest()
 
 
+def _record(scene: Scene, future: np.ndarray, previous: np.ndarray | None, settings: PromptSettings,
+            options: SampleOptions, meta: dict) -> dict:
+    objects = select_objects(scene, settings, options.category_correction)
+    chain = label_chain(scene, objects, future, settings)
+    return {
+        "instruction": settings.instruction(),
+        "input": render_input(scene, objects, settings, previous),
+        "output": render_output(chain if options.chain else None, future, settings, options.steps),
+        "meta": {**meta, "time": round(scene.time, 2), "final_action": chain.final,
+                 "tags": scenario_tags(scene, chain, objects)},
+    }
+
+
+def labelled_samples(scenes: list[Scene], labels: list[np.ndarray], settings: PromptSettings,
+                     options: SampleOptions, meta: dict) -> list[dict]:
+    """One sample per planning instant, its response the label plan (poses in that scene's ego frame)."""
+    return [_record(scene, poses, None, settings, options, {**meta, "label": "rule"})
+            for scene, poses in zip(scenes, labels)]
+
+
 def episode_samples(scenes: list[Scene], settings: PromptSettings, options: SampleOptions, meta: dict) -> list[dict]:
     """The samples of one episode's planning instants, in time order."""
     futures = expert_futures(scenes)
-    instruction = settings.instruction()
     index_of_tick = {_tick(s.time): i for i, s in enumerate(scenes)}
     records = []
     for i, future in futures.items():
@@ -144,16 +188,7 @@ def episode_samples(scenes: list[Scene], settings: PromptSettings, options: Samp
                 continue
             prev_world = geometry.poses_from_frame(futures[j], _origin(scenes[j]))  # its plan, t ... t + 7.5 s
             previous = geometry.poses_to_frame(prev_world, _origin(scene))
-        objects = select_objects(scene, settings, options.category_correction)
-        chain = label_chain(scene, objects, future, settings)
-        record = {
-            "instruction": instruction,
-            "input": render_input(scene, objects, settings, previous),
-            "output": render_output(chain if options.chain else None, future, settings, options.steps),
-            "meta": {**meta, "time": round(scene.time, 2), "final_action": chain.final,
-                     "tags": scenario_tags(scene, chain, objects)},
-        }
-        records.append(record)
+        records.append(_record(scene, future, previous, settings, options, meta))
     return records
 
 
@@ -181,13 +216,20 @@ def run_episode(task: tuple[DatasetJob, Network, int]) -> dict:
     cpu_start = time.process_time()
     settings = load_prompts(job.prompts)
     route = route_for(network, seed)
-    collector = SceneCollector()
     config = EpisodeConfig(network=network, route=route, seed=seed, duration=job.duration, warmup=job.warmup,
                            expert_speed_factor=settings.rules.speed_limit_fraction)
-    episode = Episode(config, ExpertPlanner(), (collector,))
-    result = episode.run()
     meta = {"network": network.name, "route": route.name, "seed": seed, "split": split_of(seed)}
-    records = episode_samples(collector.scenes, settings, job.options, meta)
+    if job.driver is None:
+        collector = SceneCollector()
+        result = Episode(config, ExpertPlanner(), (collector,)).run()
+        records = episode_samples(collector.scenes, settings, job.options, meta)
+    else:
+        from agent.planners.llm import LLMPlanner
+
+        labeller = RuleLabeller(settings)
+        driver = LLMPlanner(model=job.driver, mode="raw", prompts=job.prompts)
+        result = Episode(config, driver, (labeller,)).run()
+        records = labelled_samples(labeller.scenes, labeller.labels, settings, job.options, meta)
     path = shard_path(job.out, network, seed)
     tmp = path.with_suffix(".tmp")
     with open(tmp, "w", encoding="utf-8") as f:

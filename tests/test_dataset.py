@@ -8,7 +8,10 @@ import numpy as np
 
 from agent.instruct.settings import load_prompts
 from agent.types import Pose
-from eval.dataset import SampleOptions, dedupe_key, episode_samples, expert_futures, split_of
+from agent.instruct.parse import parse_output
+from agent.planners.rule import RulePlanner
+from eval.dataset import (RuleLabeller, SampleOptions, dedupe_key, episode_samples, expert_futures, labelled_samples,
+                          split_of)
 from tests.conftest import run_cli
 from tests.synthetic_scenes import scene
 
@@ -90,6 +93,42 @@ def test_dataset_bad_input_is_one_line_exit_2(tmp_path):
     cases = [(("--nets", "nowhere"), "unknown network 'nowhere'"), (("--seeds", "3-x"), "--seed '3-x'"),
              (("--out", str(blocker / "sub")), "cannot write there"), (("--prompts", str(bad_yaml)), "p.yaml:2"),
              (("--steps", "1,7"), "chain steps are 1, 2, 3 and 4")]
+    for extra, message in cases:
+        result = run_cli("dataset", "--out", str(tmp_path / "o"), *extra)
+        assert result.returncode == 2, (extra, result.stderr)
+        assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+def test_on_policy_samples_carry_the_rule_planners_plan():
+    scenes = drive(n=6)
+    labeller = RuleLabeller(S)
+    for s in scenes:
+        labeller.on_plan(s, None, (s.ego_world.x, s.ego_world.y, s.ego_world.yaw))
+    reference = RulePlanner(prompts=S)
+    expected = [reference.plan(s).poses for s in scenes]
+    rows = labelled_samples(labeller.scenes, labeller.labels, S, SampleOptions(), META)
+    assert len(rows) == 6 and all(r["meta"]["label"] == "rule" for r in rows)  # every instant, no future needed
+    for row, poses in zip(rows, expected):
+        parsed = parse_output(row["output"], S)
+        assert parsed.ok
+        np.testing.assert_allclose(parsed.poses[:, :2], poses[:, :2], atol=0.006)
+
+
+def test_dataset_command_with_a_driver_model(tmp_path, tiny_compact_model):
+    """The (untrained) model drives, so the ego brakes on its unparsable answers, while the labels go on."""
+    out = tmp_path / "data"
+    result = run_cli("dataset", "--driver", str(tiny_compact_model), "--nets", "intersection", "--seeds", "9",
+                     "--duration", "5", "--workers", "1", "--quiet", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    rows = [json.loads(line) for line in (out / "test.jsonl").read_text().splitlines()]
+    compact = load_prompts(tiny_compact_model / "prompts.yaml")
+    assert len(rows) >= 8 and all(r["meta"]["label"] == "rule" for r in rows)
+    assert all(r["instruction"] == compact.instruction() and parse_output(r["output"], compact).ok for r in rows)
+
+
+def test_driver_bad_input_is_one_line_exit_2(tmp_path, tiny_compact_model):
+    cases = [(("--driver", str(tmp_path)), "no model.safetensors there"),
+             (("--driver", str(tiny_compact_model), "--previous-plan"), "does not combine with --driver")]
     for extra, message in cases:
         result = run_cli("dataset", "--out", str(tmp_path / "o"), *extra)
         assert result.returncode == 2, (extra, result.stderr)

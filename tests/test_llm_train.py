@@ -118,3 +118,15 @@ def test_bad_arguments_are_one_line_and_exit_2(tiny_base, tmp_path, capsys, extr
         code = exc.code
     err = capsys.readouterr().err
     assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_several_data_folders_are_pooled(tiny_base, tmp_path):
+    first, second = write_data(tmp_path / "a", n_train=6), write_data(tmp_path / "b", n_train=4, n_validation=3)
+    events = []
+    settings = TrainSettings(rank=4, epochs=1, warmup_epochs=0.0, grad_accum=1, precision="fp32")
+    result = train([first, second], tiny_base, tmp_path / "out", prompt_of, settings, report=events.append)
+    start = next(e for e in events if e["event"] == "start")
+    assert start["examples"] == 10 and result.steps == 10 and len(result.validation_losses) == 1
+    missing = tmp_path / "nowhere"
+    with pytest.raises(training.ConfigError, match="nowhere: data directory not found"):
+        train([first, missing], tiny_base, tmp_path / "out2", prompt_of, settings)

@@ -1,6 +1,6 @@
 """Fine-tuning on instruction data: LoRA (peft) with the InstructDriver recipe as defaults, or a full fine-tune.
 
-Data: `train.jsonl` and `validation.jsonl` in one folder, one JSON object per line with string fields instruction,
+Data: `train.jsonl` and `validation.jsonl` in one folder (or several, pooled), one JSON object per line with string fields instruction,
 input and output (`meta` is ignored); the caller maps a row to its prompt text. The loss covers the response and the
 EOS token only (labels are built by position, so pad == eos does not mask the EOS label), and the LM head runs only
 from the first response position on. The lr warms up linearly for `warmup_epochs`, then follows a cosine down to
@@ -18,7 +18,7 @@ import json
 import math
 import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
 from functools import partial
@@ -150,39 +150,46 @@ def response_loss(model, batch: dict[str, torch.Tensor], reduction: str = "mean"
                            ignore_index=IGNORE, reduction=reduction)
 
 
-def _encode_split(rows: list[dict], path: Path, tokenizer, prompt_of: Callable[[dict], str],
+def _encode_split(splits: list[tuple[Path, list[dict]]], tokenizer, prompt_of: Callable[[dict], str],
                   context: int | None) -> list[Example]:
     examples = []
-    for number, row in enumerate(rows, 1):
-        example = encode_example(tokenizer, prompt_of(row), row["output"])
-        if context and len(example.ids) > context:
-            raise ConfigError(f"{path}: row {number} has {len(example.ids)} tokens, more than the model's "
-                             f"context of {context}")
-        examples.append(example)
+    for path, rows in splits:
+        for number, row in enumerate(rows, 1):
+            example = encode_example(tokenizer, prompt_of(row), row["output"])
+            if context and len(example.ids) > context:
+                raise ConfigError(f"{path}: row {number} has {len(example.ids)} tokens, more than the model's "
+                                  f"context of {context}")
+            examples.append(example)
     return examples
+
+
+def _read_folders(folders: list[Path], name: str) -> list[tuple[Path, list[dict]]]:
+    return [(folder / name, read_split(folder / name)) for folder in folders]
 
 
 def _fingerprint(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def train(data: str | Path, base: str | Path, out: str | Path, prompt_of: Callable[[dict], str],
-          settings: TrainSettings = TrainSettings(), resume: bool = False,
+def train(data: str | Path | Sequence[str | Path], base: str | Path, out: str | Path,
+          prompt_of: Callable[[dict], str], settings: TrainSettings = TrainSettings(), resume: bool = False,
           report: Callable[[dict], None] | None = None) -> TrainResult:
-    """Fine-tune `base` on `data`/train.jsonl, validate on `data`/validation.jsonl (when
-    it has rows) after each epoch, save to `out`.
+    """Fine-tune `base` on train.jsonl of the `data` folder (or of several, pooled), validate on their
+    validation.jsonl (when they have rows) after each epoch, save to `out`.
 
     `report` (main process only) gets {"event": "start" | "step" | "epoch", ...} dicts for a progress display.
     """
     from accelerate import Accelerator
 
-    data, out = Path(data), Path(out)
-    if not data.is_dir():
-        raise ConfigError(f"{data}: data directory not found")
-    train_path, validation_path = data / "train.jsonl", data / "validation.jsonl"
-    train_rows, validation_rows = read_split(train_path), read_split(validation_path)
+    folders = [Path(d) for d in ([data] if isinstance(data, (str, Path)) else data)]
+    out = Path(out)
+    for folder in folders:
+        if not folder.is_dir():
+            raise ConfigError(f"{folder}: data directory not found")
+    train_splits, validation_splits = _read_folders(folders, "train.jsonl"), _read_folders(folders, "validation.jsonl")
+    train_rows = [row for _, rows in train_splits for row in rows]
     if not train_rows:
-        raise ConfigError(f"{train_path}: no rows")
+        raise ConfigError(f"{train_splits[0][0]}: no rows")
     checkpoint = _check_out(out, resume)
 
     probe = choose_dtype(torch.device("cuda" if torch.cuda.is_available() else "cpu"))
@@ -197,8 +204,8 @@ def train(data: str | Path, base: str | Path, out: str | Path, prompt_of: Callab
         lm.tokenizer = extend_tokenizer(lm.tokenizer, added)
         added_ids = extend_embeddings(lm.model, lm.tokenizer, added)
     context = getattr(lm.model.config, "max_position_embeddings", None)
-    train_set = _encode_split(train_rows, train_path, lm.tokenizer, prompt_of, context)
-    validation_set = _encode_split(validation_rows, validation_path, lm.tokenizer, prompt_of, context)
+    train_set = _encode_split(train_splits, lm.tokenizer, prompt_of, context)
+    validation_set = _encode_split(validation_splits, lm.tokenizer, prompt_of, context)
     torch.manual_seed(settings.seed)
     model = lm.model
     if settings.full:
@@ -212,7 +219,7 @@ def train(data: str | Path, base: str | Path, out: str | Path, prompt_of: Callab
     world, rank = accelerator.num_processes, accelerator.process_index
     per_rank = len(train_set) // world if world > 1 else len(train_set)
     if per_rank == 0:
-        raise ConfigError(f"{train_path}: {len(train_set)} rows for {world} processes")
+        raise ConfigError(f"{train_splits[0][0]}: {len(train_set)} rows for {world} processes")
     micro_per_epoch = math.ceil(per_rank / settings.batch_size)
     steps_per_epoch = math.ceil(micro_per_epoch / settings.grad_accum)
     total = steps_per_epoch * settings.epochs
@@ -221,7 +228,8 @@ def train(data: str | Path, base: str | Path, out: str | Path, prompt_of: Callab
     warmup = min(total, round(total * settings.warmup_epochs / settings.epochs))
     identity = {"settings": {k: v for k, v in asdict(settings).items() if k != "checkpoint_every"},
                 "base_id": lm.base_id, "world": world,
-                "train": _fingerprint(train_path), "validation": _fingerprint(validation_path)}
+                "train": [_fingerprint(path) for path, _ in train_splits],
+                "validation": [_fingerprint(path) for path, _ in validation_splits]}
 
     step, history, tokens, elapsed, last_loss = 0, [], 0, 0.0, float("nan")
     if resume:

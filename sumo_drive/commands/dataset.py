@@ -26,9 +26,13 @@ def add_parser(sub) -> None:
     p.add_argument("--seeds", default="0-199", help="seed range (0-199) or list; the seed picks the route")
     p.add_argument("--out", type=Path, default=Path("data"), help="output folder (default: data/)")
     p.add_argument("--prompts", type=Path, default=None,
-                   help="prompts YAML (default: $SUMO_DRIVE_PROMPTS or prompts/instructdriver.yaml)")
+                   help="prompts YAML (default: the driver's own, else $SUMO_DRIVE_PROMPTS or "
+                        "prompts/instructdriver.yaml)")
     p.add_argument("--duration", type=positive("--duration"), default=30.0, help="seconds of expert driving")
     p.add_argument("--workers", type=count("--workers"), default=os.cpu_count() or 1, help="parallel episodes")
+    p.add_argument("--driver", type=Path, default=None, metavar="MODEL_DIR",
+                   help="on-policy data (DAgger): this model drives without the shield and the rule planner "
+                        "labels every planning instant")
     p.add_argument("--no-chain", action="store_true", help="ablation: the response is the trajectory only")
     p.add_argument("--steps", type=_steps, default=(1, 2, 3, 4), help="ablation: chain steps kept, e.g. 1,4")
     p.add_argument("--previous-plan", action="store_true", help="ablation: the previous plan is part of the input")
@@ -68,17 +72,25 @@ def _check_out(out: Path) -> None:
 
 def main(args) -> int:
     from agent.instruct.settings import default_prompts_path, load_prompts
+    from agent.llm.model import trained_prompts
     from eval.dataset import DatasetJob, SampleOptions, build
 
     seeds = tuple(parse_seeds(args.seeds))
     networks = _networks(args.nets)
-    prompts = args.prompts if args.prompts is not None else default_prompts_path()
+    prompts = args.prompts
+    if prompts is None:
+        prompts = default_prompts_path() if args.driver is None else trained_prompts(args.driver) or default_prompts_path()
     load_prompts(prompts)  # a malformed file stops here, in one line
     _check_out(args.out)
+    if args.driver is not None:
+        if not (args.driver / "model.safetensors").is_file():
+            raise ConfigError(f"--driver '{args.driver}': no model.safetensors there")
+        if args.previous_plan:
+            raise ConfigError("--previous-plan needs the expert's own plans: it does not combine with --driver")
     options = SampleOptions(chain=not args.no_chain, steps=args.steps, previous_plan=args.previous_plan,
                             category_correction=not args.no_category_correction)
     job = DatasetJob(networks=networks, seeds=seeds, out=args.out, prompts=prompts, options=options,
-                     duration=args.duration, workers=args.workers)
+                     duration=args.duration, workers=args.workers, driver=args.driver)
     if args.quiet:
         summary = build(job)
     else:
