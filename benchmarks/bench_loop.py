@@ -1,7 +1,8 @@
 """Closed-loop overhead: steps/s of the full loop (rule planner, replanning every 0.5 s) vs bare libsumo stepping.
 
 Both run in this process, one after the other, on the same scenario and seed; the run is repeated and the median
-ratio reported. A cProfile pass then splits the loop's per-step cost into simulator, scene extraction, planner,
+ratio reported. A third run drives the same episode again with the rule planner's plans handed back from memory: its
+ratio is the ceiling that a free planner would reach (simulator, scene extraction, follower, monitors). A cProfile pass then splits the loop's per-step cost into simulator, scene extraction, planner,
 follower and monitors.
 
     python benchmarks/bench_loop.py [--net intersection] [--route north_straight] [--seconds 60] [--repeats 3]
@@ -18,6 +19,7 @@ from agent.episode import Episode, EpisodeConfig
 from agent.networks import resolve_network, resolve_route
 from agent.planners import make_planner
 from agent.sim import STEP_LENGTH, Simulation
+from agent.types import Plan, Scene
 
 # cProfile function names -> the part of the loop they belong to (cumulative time of the outermost match)
 PARTS = {
@@ -49,14 +51,29 @@ def bare_steps_per_second(config: EpisodeConfig) -> float:
         sim.close()
 
 
-def loop_steps_per_second(config: EpisodeConfig) -> tuple[float, Episode]:
-    """The full closed loop; the time of the driving steps only (start-up and warm-up excluded)."""
-    episode = Episode(config, make_planner("rule"))
-    t_drive = {}
+class ReplayPlanner:
+    """Hands back the plans another planner made at the same instants: the same episode, with free plans."""
+
+    drives_ego = True
+    name = "replay"
+
+    def __init__(self, plans: dict[int, Plan]):
+        self.plans = plans
+
+    def plan(self, scene: Scene) -> Plan:
+        return self.plans[round(scene.time / STEP_LENGTH)]
+
+
+def loop_steps_per_second(config: EpisodeConfig, planner=None) -> tuple[float, dict[int, Plan]]:
+    """The full closed loop (default: the rule planner); the time of the driving steps only (start-up and warm-up
+    excluded), and the plans by step."""
+    episode = Episode(config, planner or make_planner("rule"))
+    t_drive, plans = {}, {}
 
     class Clock:
         def on_plan(self, scene, plan, origin):
             t_drive.setdefault("start", time.perf_counter())
+            plans[round(scene.time / STEP_LENGTH)] = plan
 
         def on_step(self, frame, events):
             t_drive["end"] = time.perf_counter()
@@ -64,7 +81,7 @@ def loop_steps_per_second(config: EpisodeConfig) -> tuple[float, Episode]:
 
     episode.observers = (Clock(),)
     episode.run()
-    return t_drive["steps"] / (t_drive["end"] - t_drive["start"]), episode
+    return t_drive["steps"] / (t_drive["end"] - t_drive["start"]), plans
 
 
 def profile_parts(config: EpisodeConfig) -> dict[str, float]:
@@ -103,16 +120,18 @@ def main() -> None:
     args = parser.parse_args()
     net = resolve_network(args.net)
     config = EpisodeConfig(net, resolve_route(net, args.route), seed=0, duration=args.seconds)
-    bare, loop = [], []
+    bare, loop, free = [], [], []
     for _ in range(args.repeats):
         bare.append(bare_steps_per_second(config))
-        loop.append(loop_steps_per_second(config)[0])
-    ratios = [lp / b for lp, b in zip(loop, bare)]
+        steps_per_s, plans = loop_steps_per_second(config)
+        loop.append(steps_per_s)
+        free.append(loop_steps_per_second(config, ReplayPlanner(plans))[0])
     print(f"scenario: {args.net}/{args.route} seed 0, {args.seconds:g} s, {args.repeats} repeats")
-    print(f"bare libsumo stepping: {statistics.median(bare):8.0f} steps/s (median)")
-    print(f"closed loop (rule):    {statistics.median(loop):8.0f} steps/s (median)")
-    print(f"ratio loop / bare:     {statistics.median(ratios):8.3f} (median; runs: "
-          + ", ".join(f"{r:.3f}" for r in ratios) + ")")
+    print(f"bare libsumo stepping:          {statistics.median(bare):8.0f} steps/s (median)")
+    for name, runs in (("closed loop (rule)", loop), ("closed loop (free planner)", free)):
+        ratios = [lp / b for lp, b in zip(runs, bare)]
+        print(f"{name + ':':31s} {statistics.median(runs):8.0f} steps/s, ratio to bare "
+              f"{statistics.median(ratios):.3f} (median; runs: " + ", ".join(f"{r:.3f}" for r in ratios) + ")")
     print("per-step cost by part (cProfile, cumulative; profiling inflates Python-heavy parts):")
     for part, sec in profile_parts(config).items():
         print(f"  {part:22s} {1e3 * sec:7.3f} ms")
