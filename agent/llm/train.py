@@ -1,7 +1,7 @@
 """Fine-tuning on instruction data: LoRA (peft) with the InstructDriver recipe as defaults, or a full fine-tune.
 
-Data: `train.jsonl` and `validation.jsonl` in one folder (or several, pooled), one JSON object per line with string fields instruction,
-input and output (`meta` is ignored); the caller maps a row to its prompt text. The loss covers the response and the
+Data: `train.jsonl` and `validation.jsonl` in one folder (or several, pooled), one JSON object per line with string
+fields instruction, input and output (`meta` is ignored); the caller maps a row to its prompt text. The loss covers the response and the
 EOS token only (labels are built by position, so pad == eos does not mask the EOS label), and the LM head runs only
 from the first response position on. The lr warms up linearly for `warmup_epochs`, then follows a cosine down to
 `min_lr`. A bad data file is a ConfigError naming file and line. Every `checkpoint_every` optimizer steps the
@@ -186,7 +186,8 @@ def train(data: str | Path | Sequence[str | Path], base: str | Path, out: str | 
     for folder in folders:
         if not folder.is_dir():
             raise ConfigError(f"{folder}: data directory not found")
-    train_splits, validation_splits = _read_folders(folders, "train.jsonl"), _read_folders(folders, "validation.jsonl")
+    train_splits = _read_folders(folders, "train.jsonl")
+    validation_splits = _read_folders(folders, "validation.jsonl")
     train_rows = [row for _, rows in train_splits for row in rows]
     if not train_rows:
         raise ConfigError(f"{train_splits[0][0]}: no rows")
