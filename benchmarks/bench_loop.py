@@ -2,8 +2,8 @@
 
 Both run in this process, one after the other, on the same scenario and seed; the run is repeated and the median
 ratio reported. A third run drives the same episode again with the rule planner's plans handed back from memory: its
-ratio is the ceiling that a free planner would reach (simulator, scene extraction, follower, monitors). A cProfile pass then splits the loop's per-step cost into simulator, scene extraction, planner,
-follower and monitors.
+ratio is the ceiling that a free planner would reach (simulator, scene extraction, follower, monitors). A cProfile
+pass then splits the loop's per-step cost into simulator, scene extraction, planner, follower and monitors.
 
     python benchmarks/bench_loop.py [--net intersection] [--route north_straight] [--seconds 60] [--repeats 3]
 """

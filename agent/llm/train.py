@@ -1,12 +1,12 @@
 """Fine-tuning on instruction data: LoRA (peft) with the InstructDriver recipe as defaults, or a full fine-tune.
 
 Data: `train.jsonl` and `validation.jsonl` in one folder (or several, pooled), one JSON object per line with string
-fields instruction, input and output (`meta` is ignored); the caller maps a row to its prompt text. The loss covers the response and the
-EOS token only (labels are built by position, so pad == eos does not mask the EOS label), and the LM head runs only
-from the first response position on. The lr warms up linearly for `warmup_epochs`, then follows a cosine down to
-`min_lr`. A bad data file is a ConfigError naming file and line. Every `checkpoint_every` optimizer steps the
-trainable weights, the optimizer and the step go to `OUT/checkpoint/`; `resume=True` continues from there with the
-same data order.
+fields instruction, input and output (`meta` is ignored); the caller maps a row to its prompt text. The loss covers
+the response and the EOS token only (labels are built by position, so pad == eos does not mask the EOS label), and
+the LM head runs only from the first response position on. The lr warms up linearly for `warmup_epochs`, then
+follows a cosine down to `min_lr`. A bad data file is a ConfigError naming file and line. Every `checkpoint_every`
+optimizer steps the trainable weights, the optimizer and the step go to `OUT/checkpoint/`; `resume=True` continues
+from there with the same data order.
 
 Several GPUs, through accelerate (one process per GPU, the batch per GPU stays `batch_size`):
     accelerate launch --multi_gpu --num_processes 8 -m sumo_drive.cli train --data data/ --base BASE --out OUT

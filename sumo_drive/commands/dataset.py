@@ -79,7 +79,7 @@ def main(args) -> int:
     networks = _networks(args.nets)
     prompts = args.prompts
     if prompts is None:
-        prompts = default_prompts_path() if args.driver is None else trained_prompts(args.driver) or default_prompts_path()
+        prompts = (args.driver and trained_prompts(args.driver)) or default_prompts_path()
     load_prompts(prompts)  # a malformed file stops here, in one line
     _check_out(args.out)
     if args.driver is not None:
