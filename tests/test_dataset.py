@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 
-from agent.instruct.settings import load_prompts
-from agent.types import Pose
 from agent.instruct.parse import parse_output
+from agent.instruct.settings import load_prompts
 from agent.planners.rule import RulePlanner
+from agent.types import Pose
 from eval.dataset import (RuleLabeller, SampleOptions, dedupe_key, episode_samples, expert_futures, labelled_samples,
                           split_of)
 from tests.conftest import run_cli
@@ -115,7 +115,7 @@ def test_on_policy_samples_carry_the_rule_planners_plan():
 
 
 def test_dataset_command_with_a_driver_model(tmp_path, tiny_compact_model):
-    """The (untrained) model drives, so the ego brakes on its unparsable answers, while the labels go on."""
+    """An untrained model drives, whatever it answers; every instant is still labelled by the rule planner."""
     out = tmp_path / "data"
     result = run_cli("dataset", "--driver", str(tiny_compact_model), "--nets", "intersection", "--seeds", "9",
                      "--duration", "5", "--workers", "1", "--quiet", "--out", str(out))
