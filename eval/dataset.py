@@ -143,6 +143,8 @@ def scenario_tags(scene: Scene, chain: Chain, objects) -> list[str]:
         tags.append("collision_" + ("critical" if any(n.level == "critical" for n in chain.collisions) else "caution"))
     if any(o.category in VRU and np.hypot(o.agent.x, o.agent.y) < 20.0 for o in objects):
         tags.append("vru_near")
+    if any(o.category in VRU and 0.0 < o.agent.x < 20.0 and abs(o.agent.y) < 2.0 for o in objects):
+        tags.append("vru_ahead")
     if any(o.agent.x > 0 and abs(o.agent.y) < 2.0 and o.agent.x < 30.0 for o in objects):
         tags.append("lead_vehicle")
     return tags or ["cruise"]

@@ -13,16 +13,16 @@ from agent.types import Pose
 from eval.dataset import (RuleLabeller, SampleOptions, dedupe_key, episode_samples, expert_futures, labelled_samples,
                           split_of)
 from tests.conftest import run_cli
-from tests.synthetic_scenes import scene
+from tests.synthetic_scenes import scene, vehicle
 
 S = load_prompts()
 META = {"network": "synthetic", "route": "r", "seed": 0, "split": "train"}
 
 
-def drive(n: int = 21, speed: float = 10.0, heading: float = 0.3) -> list:
+def drive(n: int = 21, speed: float = 10.0, heading: float = 0.3, agents=()) -> list:
     """Scenes every 0.5 s of an ego driving straight at `speed` along `heading` in the world."""
     c, s = np.cos(heading), np.sin(heading)
-    return [dataclasses.replace(scene(speed=speed), time=100.0 + 0.5 * k,
+    return [dataclasses.replace(scene(speed=speed, agents=agents), time=100.0 + 0.5 * k,
                                 ego_world=Pose(speed * 0.5 * k * c, speed * 0.5 * k * s, heading)) for k in range(n)]
 
 
@@ -42,6 +42,15 @@ def test_a_gap_in_the_instants_means_no_future():
 def test_split_by_seed():
     assert [split_of(s) for s in (0, 7, 8, 9, 18, 19, 20)] == ["train", "train", "validation", "test", "validation",
                                                              "test", "train"]
+
+
+def test_a_cyclist_ahead_in_the_lane_is_tagged_vru_ahead_and_one_beside_it_is_not():
+    def tags(y):
+        bike = vehicle("b", 12.0, y, vx=5.0, length=1.6, width=0.6, category="bicycle")
+        return episode_samples(drive(agents=(bike,)), S, SampleOptions(), META)[0]["meta"]["tags"]
+    ahead, beside = tags(0.0), tags(3.2)
+    assert "vru_ahead" in ahead and "vru_near" in ahead
+    assert "vru_ahead" not in beside and "vru_near" in beside
 
 
 def test_samples_and_ablations():

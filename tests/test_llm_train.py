@@ -130,3 +130,34 @@ def test_several_data_folders_are_pooled(tiny_base, tmp_path):
     missing = tmp_path / "nowhere"
     with pytest.raises(training.ConfigError, match="nowhere: data directory not found"):
         train([first, missing], tiny_base, tmp_path / "out2", prompt_of, settings)
+
+
+def test_oversampled_tags_repeat_their_rows_and_an_unknown_tag_is_an_error(tiny_base, tmp_path):
+    rows = [{"meta": {"tags": ["vru_ahead", "lead_vehicle"]}}, {"meta": {"tags": ["cruise"]}}, {}]
+    assert training.oversample_counts(rows, (("vru_ahead", 8), ("lead_vehicle", 3))) == [8, 1, 1]
+    assert training.oversample_counts(rows, ()) == [1, 1, 1]
+    data = write_data(tmp_path / "data", n_train=6)
+    lines = (data / "train.jsonl").read_text().splitlines()
+    tagged = [json.dumps({**json.loads(line), "meta": {"tags": ["vru_ahead"]}}) if i < 2 else line
+              for i, line in enumerate(lines)]
+    (data / "train.jsonl").write_text("\n".join(tagged) + "\n")
+    events = []
+    settings = TrainSettings(rank=4, epochs=1, warmup_epochs=0.0, grad_accum=1, max_steps=1, precision="fp32",
+                             oversample=(("vru_ahead", 4),))
+    train(data, tiny_base, tmp_path / "out", prompt_of, settings, report=events.append)
+    # two tagged rows count four times each, the other four once
+    assert next(e for e in events if e["event"] == "start")["examples"] == 2 * 4 + 4
+    with pytest.raises(training.ConfigError, match="no training row is tagged stopped"):
+        train(data, tiny_base, tmp_path / "out2", prompt_of, TrainSettings(oversample=(("stopped", 2),)))
+
+
+def test_a_bad_oversample_spec_is_one_line_and_exit_2(tiny_base, tmp_path, capsys):
+    data = write_data(tmp_path / "data")
+    args = ["train", "--data", str(data), "--base", str(tiny_base), "--out", str(tmp_path / "o"), "--quiet",
+            "--oversample", "vru_ahead"]
+    try:
+        code = cli(args)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and "--oversample 'vru_ahead': expected TAG=COPIES" in err and err.count("\n") == 1

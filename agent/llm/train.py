@@ -58,6 +58,7 @@ class TrainSettings:
     checkpoint_every: int = 100  # optimizer steps
     precision: str = "auto"  # auto (bf16 autocast where native), bf16 or fp32
     seed: int = 0
+    oversample: tuple[tuple[str, int], ...] = ()  # (tag, copies): a train row tagged so counts `copies` times
 
 
 @dataclass
@@ -163,6 +164,20 @@ def _encode_split(splits: list[tuple[Path, list[dict]]], tokenizer, prompt_of: C
     return examples
 
 
+def oversample_counts(rows: list[dict], oversample: tuple[tuple[str, int], ...]) -> list[int]:
+    """How many times each row counts: the largest `copies` among the oversampled tags in its meta.tags, else 1.
+    A tag that no row has is a ConfigError (a misspelt tag would silently change nothing)."""
+    copies = dict(oversample)
+    counts, seen = [], set()
+    for row in rows:
+        hits = copies.keys() & set((row.get("meta") or {}).get("tags") or ())
+        seen |= hits
+        counts.append(max((copies[tag] for tag in hits), default=1))
+    if copies.keys() - seen:
+        raise ConfigError(f"--oversample: no training row is tagged {', '.join(sorted(copies.keys() - seen))}")
+    return counts
+
+
 def _read_folders(folders: list[Path], name: str) -> list[tuple[Path, list[dict]]]:
     return [(folder / name, read_split(folder / name)) for folder in folders]
 
@@ -191,6 +206,7 @@ def train(data: str | Path | Sequence[str | Path], base: str | Path, out: str | 
     train_rows = [row for _, rows in train_splits for row in rows]
     if not train_rows:
         raise ConfigError(f"{train_splits[0][0]}: no rows")
+    repeats = oversample_counts(train_rows, settings.oversample)
     checkpoint = _check_out(out, resume)
 
     probe = choose_dtype(torch.device("cuda" if torch.cuda.is_available() else "cpu"))
@@ -206,6 +222,7 @@ def train(data: str | Path | Sequence[str | Path], base: str | Path, out: str | 
         added_ids = extend_embeddings(lm.model, lm.tokenizer, added)
     context = getattr(lm.model.config, "max_position_embeddings", None)
     train_set = _encode_split(train_splits, lm.tokenizer, prompt_of, context)
+    train_set = [e for e, k in zip(train_set, repeats) for _ in range(k)]
     validation_set = _encode_split(validation_splits, lm.tokenizer, prompt_of, context)
     torch.manual_seed(settings.seed)
     model = lm.model
@@ -231,6 +248,7 @@ def train(data: str | Path | Sequence[str | Path], base: str | Path, out: str | 
                 "base_id": lm.base_id, "world": world,
                 "train": [_fingerprint(path) for path, _ in train_splits],
                 "validation": [_fingerprint(path) for path, _ in validation_splits]}
+    identity = json.loads(json.dumps(identity))  # as the checkpoint stores it (tuples become lists)
 
     step, history, tokens, elapsed, last_loss = 0, [], 0, 0.0, float("nan")
     if resume:

@@ -41,6 +41,8 @@ def add_parser(sub) -> None:
     p.add_argument("--precision", choices=("auto", "bf16", "fp32"), default="auto",
                    help="auto: bf16 autocast where the device computes bf16 natively (default)")
     p.add_argument("--seed", type=int, default=0, help="LoRA initialisation and data order (default: 0)")
+    p.add_argument("--oversample", type=_tag_copies, action="append", default=[], metavar="TAG=COPIES",
+                   help="a training row whose meta.tags has TAG counts COPIES times, e.g. vru_ahead=8 (repeatable)")
     p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -59,7 +61,8 @@ def main(args) -> int:
                              min_lr=args.min_lr, epochs=args.epochs, warmup_epochs=args.warmup_epochs,
                              max_steps=args.max_steps,
                              grad_accum=args.grad_accum, batch_size=args.batch_size,
-                             checkpoint_every=args.checkpoint_every, precision=args.precision, seed=args.seed)
+                             checkpoint_every=args.checkpoint_every, precision=args.precision, seed=args.seed,
+                             oversample=tuple(args.oversample))
 
     def prompt_of(row: dict) -> str:
         return prompts.prompt(row["instruction"], row["input"])
@@ -74,6 +77,14 @@ def main(args) -> int:
               f"epoch {losses or 'none'}, {result.tokens_per_s:,.0f} tokens/s)", file=sys.stderr)
     shutil.copy(prompts.path, Path(result.out) / MODEL_PROMPTS)  # the planner renders with the same file
     return 0
+
+
+def _tag_copies(text: str) -> tuple[str, int]:
+    tag, _, copies = text.partition("=")
+    if not tag or not copies.isdigit() or int(copies) < 1:
+        raise argparse.ArgumentTypeError(f"--oversample '{text}': expected TAG=COPIES with COPIES >= 1, "
+                                         "e.g. vru_ahead=8")
+    return tag, int(copies)
 
 
 def _non_negative(text: str) -> float:
