@@ -143,9 +143,10 @@ def scenario_tags(scene: Scene, chain: Chain, objects) -> list[str]:
         tags.append("collision_" + ("critical" if any(n.level == "critical" for n in chain.collisions) else "caution"))
     if any(o.category in VRU and np.hypot(o.agent.x, o.agent.y) < 20.0 for o in objects):
         tags.append("vru_near")
-    if any(o.category in VRU and 0.0 < o.agent.x < 20.0 and abs(o.agent.y) < 2.0 for o in objects):
+    ahead = [o for o in objects if o.agent.x > 0.0 and abs(o.agent.y) < 2.0]  # within 2 m of the ego's axis
+    if any(o.category in VRU and o.agent.x < 20.0 for o in ahead):
         tags.append("vru_ahead")
-    if any(o.agent.x > 0 and abs(o.agent.y) < 2.0 and o.agent.x < 30.0 for o in objects):
+    if any(o.agent.x < 30.0 for o in ahead):
         tags.append("lead_vehicle")
     return tags or ["cruise"]
 
