@@ -11,8 +11,9 @@ mistakes lead to and how to get out of them.
 
 Each episode's samples go to `episodes/NET__sSEED.jsonl` under the output folder as it finishes, so a rerun with the
 same settings resumes.
-Then: split by seed (seed % 10 == 8 validation, 9 test, else train), drop near-identical frames (identical after
-rounding every number to an integer) within a split, write `train.jsonl`, `validation.jsonl`, `test.jsonl` and
+Then: split by seed (seed % 10 == 8 validation, 9 test, else train), keep only the frames with one of the job's
+`keep_tags` when it names any (mining rare scenes), drop near-identical frames (identical after rounding every
+number to an integer) within a split, write `train.jsonl`, `validation.jsonl`, `test.jsonl` and
 `summary.json` (samples, tokens with the default tokenizer when installed, final-action balance, speed).
 """
 from __future__ import annotations
@@ -42,6 +43,8 @@ SPLITS = ("train", "validation", "test")
 SHARD_DIR = "episodes"
 MANIFEST = "manifest.json"
 _NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
+SCENARIO_TAGS = ("stopped", "signal_green", "signal_yellow", "signal_red", "curve_ahead", "lane_change", "speeding",
+                 "collision_caution", "collision_critical", "vru_near", "vru_ahead", "lead_vehicle", "cruise")
 
 
 def split_of(seed: int) -> str:
@@ -70,6 +73,7 @@ class DatasetJob:
     warmup: float = 3.0
     workers: int = 2
     driver: Path | None = None  # a model directory: it drives, the rule planner labels (on-policy data)
+    keep_tags: tuple[str, ...] = ()  # mining: only frames with one of these tags are written (empty: every frame)
 
     def fingerprint(self) -> str:
         """What makes shards reusable: the prompts file's text, the options, the episode lengths, the driver."""
@@ -277,7 +281,8 @@ def drive_episodes(job: DatasetJob, todo: list[tuple[Network, int]], progress=No
 
 
 def merge(job: DatasetJob) -> tuple[dict[str, list[dict]], dict]:
-    """Read every shard of the job, dedupe within each split; (records per split, episode statistics)."""
+    """Read every shard of the job, keep the frames with a kept tag, dedupe within each split; (records per split,
+    episode statistics). Shards hold every frame, so one set of episodes serves any `keep_tags`."""
     kept: dict[str, list[dict]] = {s: [] for s in SPLITS}
     seen: dict[str, set[str]] = {s: set() for s in SPLITS}
     stats: Counter = Counter()
@@ -294,6 +299,9 @@ def merge(job: DatasetJob) -> tuple[dict[str, list[dict]], dict]:
                     stats["cpu_seconds"] += row["_episode"].get("cpu_seconds", 0.0)
                     continue
                 stats["frames"] += 1
+                if job.keep_tags and not set(job.keep_tags) & set(row["meta"]["tags"]):
+                    stats["not_kept"] += 1
+                    continue
                 split, key = row["meta"]["split"], row.pop("_key")
                 if key in seen[split]:
                     stats["duplicates"] += 1
@@ -339,6 +347,7 @@ def summarize(job: DatasetJob, kept: dict[str, list[dict]], stats: dict, wall: f
     return {
         "samples": {s: len(kept[s]) for s in SPLITS} | {"total": total},
         "frames": stats.get("frames", 0), "duplicates_dropped": stats.get("duplicates", 0),
+        "keep_tags": list(job.keep_tags), "frames_without_kept_tags": stats.get("not_kept", 0),
         "episodes": {k.removeprefix("episodes_"): v for k, v in stats.items() if k.startswith("episodes_")},
         "episodes_driven_now": driven, "wall_seconds": round(wall, 1),
         "samples_per_second": round(total / wall, 1) if wall > 0 and driven else None,

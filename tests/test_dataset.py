@@ -10,8 +10,8 @@ from agent.instruct.parse import parse_output
 from agent.instruct.settings import load_prompts
 from agent.planners.rule import RulePlanner
 from agent.types import Pose
-from eval.dataset import (RuleLabeller, SampleOptions, dedupe_key, episode_samples, expert_futures, labelled_samples,
-                          split_of)
+from eval.dataset import (SCENARIO_TAGS, DatasetJob, RuleLabeller, SampleOptions, dedupe_key, episode_samples,
+                          expert_futures, labelled_samples, merge, shard_path, split_of)
 from tests.conftest import run_cli
 from tests.synthetic_scenes import scene, vehicle
 
@@ -51,6 +51,26 @@ def test_a_cyclist_ahead_in_the_lane_is_tagged_vru_ahead_and_one_beside_it_is_no
     ahead, beside = tags(0.0), tags(3.2)
     assert "vru_ahead" in ahead and "vru_near" in ahead
     assert "vru_ahead" not in beside and "vru_near" in beside
+
+
+def test_keep_tags_writes_only_the_tagged_frames_and_every_tag_is_known(tmp_path):
+    bike = vehicle("b", 12.0, 0.0, vx=5.0, length=1.6, width=0.6, category="bicycle")
+    rows = (episode_samples(drive(agents=(bike,)), S, SampleOptions(), META)[:2]
+            + episode_samples(drive(), S, SampleOptions(), META)[:3])
+    assert {t for r in rows for t in r["meta"]["tags"]} <= set(SCENARIO_TAGS)
+    net = dataclasses.make_dataclass("Net", ["name"])("synthetic")
+    path = shard_path(tmp_path, net, 0)
+    path.parent.mkdir(parents=True)
+    path.write_text("".join(json.dumps({**r, "_key": str(i)}) + "\n" for i, r in enumerate(rows)))
+
+    def kept(tags):
+        job = DatasetJob(networks=(net,), seeds=(0,), out=tmp_path, prompts=tmp_path, keep_tags=tags)
+        records, stats = merge(job)
+        return records["train"], stats.get("not_kept", 0)
+    every, _ = kept(())
+    mined, left_out = kept(("vru_ahead", "stopped"))
+    assert len(every) == 5 and left_out == 3
+    assert len(mined) == 2 and all("vru_ahead" in r["meta"]["tags"] for r in mined)
 
 
 def test_samples_and_ablations():
@@ -101,7 +121,8 @@ def test_dataset_bad_input_is_one_line_exit_2(tmp_path):
     bad_yaml.write_text("rules: [1\n")
     cases = [(("--nets", "nowhere"), "unknown network 'nowhere'"), (("--seeds", "3-x"), "--seed '3-x'"),
              (("--out", str(blocker / "sub")), "cannot write there"), (("--prompts", str(bad_yaml)), "p.yaml:2"),
-             (("--steps", "1,7"), "chain steps are 1, 2, 3 and 4")]
+             (("--steps", "1,7"), "chain steps are 1, 2, 3 and 4"),
+             (("--keep-tags", "vru_ahead,bikes"), "unknown tag 'bikes'")]
     for extra, message in cases:
         result = run_cli("dataset", "--out", str(tmp_path / "o"), *extra)
         assert result.returncode == 2, (extra, result.stderr)

@@ -20,6 +20,17 @@ def _steps(text: str) -> tuple[int, ...]:
     return steps
 
 
+def _tags(text: str) -> tuple[str, ...]:
+    from eval.dataset import SCENARIO_TAGS
+
+    tags = tuple(dict.fromkeys(t.strip() for t in text.split(",") if t.strip()))
+    unknown = [t for t in tags if t not in SCENARIO_TAGS]
+    if unknown or not tags:
+        raise argparse.ArgumentTypeError(f"--keep-tags '{text}': unknown tag '{unknown[0] if unknown else text}' "
+                                         f"(choose from {', '.join(SCENARIO_TAGS)})")
+    return tags
+
+
 def add_parser(sub) -> None:
     p = sub.add_parser("dataset", help="drive expert episodes and write the instruction dataset (JSONL)")
     p.add_argument("--nets", default="all", help="bundled network names, comma-separated, or 'all' (default)")
@@ -33,6 +44,9 @@ def add_parser(sub) -> None:
     p.add_argument("--driver", type=Path, default=None, metavar="MODEL_DIR",
                    help="on-policy data (DAgger): this model drives without the shield and the rule planner "
                         "labels every planning instant")
+    p.add_argument("--keep-tags", type=_tags, default=(), metavar="TAG,...",
+                   help="mining: write only the frames tagged with one of these (e.g. vru_ahead); every frame "
+                        "stays in the episode shards")
     p.add_argument("--no-chain", action="store_true", help="ablation: the response is the trajectory only")
     p.add_argument("--steps", type=_steps, default=(1, 2, 3, 4), help="ablation: chain steps kept, e.g. 1,4")
     p.add_argument("--previous-plan", action="store_true", help="ablation: the previous plan is part of the input")
@@ -90,7 +104,8 @@ def main(args) -> int:
     options = SampleOptions(chain=not args.no_chain, steps=args.steps, previous_plan=args.previous_plan,
                             category_correction=not args.no_category_correction)
     job = DatasetJob(networks=networks, seeds=seeds, out=args.out, prompts=prompts, options=options,
-                     duration=args.duration, workers=args.workers, driver=args.driver)
+                     duration=args.duration, workers=args.workers, driver=args.driver,
+                     keep_tags=args.keep_tags)
     if args.quiet:
         summary = build(job)
     else:
@@ -128,6 +143,9 @@ def _print_summary(summary: dict, out: Path) -> None:
     s = summary["samples"]
     console.print(f"wrote {s['total']} samples to {out}/ (train {s['train']}, validation {s['validation']}, "
                   f"test {s['test']}); {summary['duplicates_dropped']} near-duplicate frames dropped; "
+                  + (f"{summary['frames_without_kept_tags']} frames without a kept tag left out; "
+                     if summary["keep_tags"] else "")
+                  + 
                   f"episodes {summary['episodes']}; {summary['wall_seconds']} s"
                   + (f", {summary['samples_per_second']} samples/s" if summary["samples_per_second"] else ""))
     tokens = summary["tokens"]
