@@ -141,11 +141,10 @@ def _print_summary(summary: dict, out: Path) -> None:
 
     console = Console(file=sys.stdout)
     s = summary["samples"]
+    left_out = (f"{summary['frames_without_kept_tags']} frames without a kept tag left out; "
+                if summary["keep_tags"] else "")
     console.print(f"wrote {s['total']} samples to {out}/ (train {s['train']}, validation {s['validation']}, "
-                  f"test {s['test']}); {summary['duplicates_dropped']} near-duplicate frames dropped; "
-                  + (f"{summary['frames_without_kept_tags']} frames without a kept tag left out; "
-                     if summary["keep_tags"] else "")
-                  + 
+                  f"test {s['test']}); {summary['duplicates_dropped']} near-duplicate frames dropped; {left_out}"
                   f"episodes {summary['episodes']}; {summary['wall_seconds']} s"
                   + (f", {summary['samples_per_second']} samples/s" if summary["samples_per_second"] else ""))
     tokens = summary["tokens"]
