@@ -286,6 +286,7 @@ def merge(job: DatasetJob) -> tuple[dict[str, list[dict]], dict]:
     kept: dict[str, list[dict]] = {s: [] for s in SPLITS}
     seen: dict[str, set[str]] = {s: set() for s in SPLITS}
     stats: Counter = Counter()
+    keep = set(job.keep_tags)
     for net in job.networks:
         for seed in job.seeds:
             path = shard_path(job.out, net, seed)
@@ -299,7 +300,7 @@ def merge(job: DatasetJob) -> tuple[dict[str, list[dict]], dict]:
                     stats["cpu_seconds"] += row["_episode"].get("cpu_seconds", 0.0)
                     continue
                 stats["frames"] += 1
-                if job.keep_tags and not set(job.keep_tags) & set(row["meta"]["tags"]):
+                if keep and not keep & set(row["meta"]["tags"]):
                     stats["not_kept"] += 1
                     continue
                 split, key = row["meta"]["split"], row.pop("_key")
