@@ -7,7 +7,7 @@ episode (its 8 s future) exist.
 
 On-policy data (DAgger): with a `driver` model, the model drives the ego alone (no shield) and every planning instant
 is a sample labelled with the rule planner's plan for that scene, so the data show the states the model's own
-mistakes lead to and how to get out of them.
+mistakes lead to and how to get out of them. The driver reads its own prompts; the samples are written in the job's.
 
 Each episode's samples go to `episodes/NET__sSEED.jsonl` under the output folder as it finishes, so a rerun with the
 same settings resumes.
@@ -234,7 +234,7 @@ def run_episode(task: tuple[DatasetJob, Network, int]) -> dict:
         from agent.planners.llm import LLMPlanner
 
         labeller = RuleLabeller(settings)
-        driver = LLMPlanner(model=job.driver, mode="raw", prompts=job.prompts)
+        driver = LLMPlanner(model=job.driver, mode="raw")  # it reads the prompts it was trained on
         result = Episode(config, driver, (labeller,)).run()
         records = labelled_samples(labeller.scenes, labeller.labels, settings, job.options, meta)
     path = shard_path(job.out, network, seed)

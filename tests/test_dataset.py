@@ -7,7 +7,7 @@ import json
 import numpy as np
 
 from agent.instruct.parse import parse_output
-from agent.instruct.settings import load_prompts
+from agent.instruct.settings import REPO_ROOT, load_prompts
 from agent.planners.rule import RulePlanner
 from agent.types import Pose
 from eval.dataset import (SCENARIO_TAGS, DatasetJob, RuleLabeller, SampleOptions, dedupe_key, episode_samples,
@@ -154,6 +154,18 @@ def test_dataset_command_with_a_driver_model(tmp_path, tiny_compact_model):
     compact = load_prompts(tiny_compact_model / "prompts.yaml")
     assert len(rows) >= 8 and all(r["meta"]["label"] == "rule" for r in rows)
     assert all(r["instruction"] == compact.instruction() and parse_output(r["output"], compact).ok for r in rows)
+
+
+def test_driver_reads_its_own_prompts_while_samples_take_another_format(tmp_path, tiny_compact_model):
+    """A model trained on compact.yaml collects data for one trained on compact-leader.yaml."""
+    out = tmp_path / "data"
+    leader = REPO_ROOT / "prompts" / "compact-leader.yaml"
+    result = run_cli("dataset", "--driver", str(tiny_compact_model), "--prompts", str(leader), "--nets",
+                     "intersection", "--seeds", "9", "--duration", "3", "--workers", "1", "--quiet", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    rows = [json.loads(line) for line in (out / "test.jsonl").read_text().splitlines()]
+    assert rows and all(r["input"].splitlines()[-1].startswith("Leader: ") for r in rows)
+    assert all(r["instruction"] == load_prompts(leader).instruction() for r in rows)
 
 
 def test_driver_bad_input_is_one_line_exit_2(tmp_path, tiny_compact_model):

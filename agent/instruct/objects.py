@@ -1,9 +1,13 @@
-"""Which objects a prompt shows (the nearest K within a radius) and their categories, corrected from box size."""
+"""Which objects a prompt shows (the nearest K within a radius), their categories corrected from box size, and
+which of them leads the ego along its route."""
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from agent import geometry
 from agent.instruct.settings import PromptSettings
 from agent.types import AgentState, Scene
 
@@ -11,6 +15,7 @@ PEDESTRIAN_MAX_AREA = 1.0  # m^2 of box: smaller is a pedestrian
 BICYCLE_MAX_AREA = 4.0  # m^2: smaller is a bicycle (or a motorbike)
 TRUCK_MIN_LENGTH = 7.5  # m: longer is a truck (a bus when SUMO says so)
 VRU = ("pedestrian", "bicycle")
+LEADER_MARGIN = 0.4  # m added to the ego's half width: a box reaching into this corridor is in the ego's way
 
 
 @dataclass(frozen=True)
@@ -52,3 +57,44 @@ def select_objects(scene: Scene, settings: PromptSettings, correct_categories: b
     chosen = [scene.agents[k] for _, k in near[:settings.objects.max_count]]
     return [RenderedObject(i + 1, corrected_category(a) if correct_categories else a.category, a)
             for i, a in enumerate(chosen)]
+
+
+@dataclass(frozen=True)
+class Leader:
+    """The nearest shown object in the ego's way along its route path, and how fast the ego closes on it."""
+
+    object: RenderedObject
+    gap: float  # m from the ego's front bumper to the object's nearest corner, along the path (0 when touching)
+    closing: float  # m/s: ego speed minus the object's speed along the path (positive: the gap shrinks)
+
+    def time_to_contact(self, cap: float) -> float:
+        """gap / closing speed in s, at most `cap` (also when the gap does not shrink)."""
+        return min(self.gap / self.closing, cap) if self.closing > 0 else cap
+
+
+def leader_of(scene: Scene, objects: list[RenderedObject]) -> Leader | None:
+    """The nearest shown object whose box reaches into the ego's corridor (its width plus LEADER_MARGIN each side,
+    around the ego's offset from the path) ahead of its front bumper on the current route path (`scene.paths[0]`);
+    None when no shown object is in the way or the scene has no path."""
+    if not objects or not scene.paths or len(scene.paths[0].points) < 2:
+        return None
+    path = scene.paths[0]
+    line, s_line = np.asarray(path.points, dtype=float), np.asarray(path.s, dtype=float)
+    ag = [o.agent for o in objects]
+    corners = geometry.box_corners(np.array([a.x for a in ag]), np.array([a.y for a in ag]),
+                                   np.array([a.yaw for a in ag]), np.array([a.length for a in ag]),
+                                   np.array([a.width for a in ag]))
+    s, lat = geometry.project_to_polyline(np.vstack([[0.0, 0.0], corners.reshape(-1, 2)]), line, s_line)
+    s_ego, lat_ego = float(s[0]), float(lat[0])
+    s, lat = s[1:].reshape(len(ag), 4), lat[1:].reshape(len(ag), 4) - lat_ego
+    half = 0.5 * scene.ego.width + LEADER_MARGIN
+    front = s_ego + 0.5 * scene.ego.length
+    in_way = (lat.max(axis=1) > -half) & (lat.min(axis=1) < half) & (s.max(axis=1) > front) \
+        & (s.min(axis=1) < s_line[-1])
+    if not in_way.any():
+        return None
+    k = int(np.argmin(np.where(in_way, s.min(axis=1), np.inf)))
+    s_near = float(s[k].min())
+    heading = float(geometry.interpolate_along(line, s_line, np.array([s_near]))[0, 2])  # the path's, there
+    along = ag[k].vx * math.cos(heading) + ag[k].vy * math.sin(heading)
+    return Leader(objects[k], max(s_near - front, 0.0), max(float(scene.ego.speed), 0.0) - along)

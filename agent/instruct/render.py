@@ -11,11 +11,12 @@ import numpy as np
 
 from agent import geometry
 from agent.instruct.chain import CENTERLINE_LENGTH, Chain
-from agent.instruct.objects import RenderedObject
+from agent.instruct.objects import RenderedObject, leader_of
 from agent.instruct.settings import PromptSettings
 from agent.types import Scene
 
 ALL_STEPS = (1, 2, 3, 4)
+MAX_TIME_TO_CONTACT = 20.0  # s: the leader line's time to contact is capped here (also when the gap grows)
 
 
 def fmt(value: float, decimals: int) -> str:
@@ -58,7 +59,8 @@ def render_trajectory(poses: np.ndarray, settings: PromptSettings) -> str:
 
 def render_input(scene: Scene, objects: list[RenderedObject], settings: PromptSettings,
                  previous_plan: np.ndarray | None = None) -> str:
-    """The observation text: ego, history, (previous plan), light, limit, centreline, boundaries, objects."""
+    """The observation text: ego, history, (previous plan), light, limit, centreline, boundaries, objects and,
+    when the prompts file has the leader lines, the object in the ego's way."""
     t, p, lay = settings.input, settings.precision, settings.objects
     pose_nd = [p.position, p.position, p.yaw]
     ego = scene.ego
@@ -91,7 +93,20 @@ def render_input(scene: Scene, objects: list[RenderedObject], settings: PromptSe
                 prediction=fmt_list((a.x + a.vx, a.y + a.vy), p.position)))
     else:
         lines.append(t["no_objects"].format(radius=f"{lay.radius:g}"))
+    if "leader" in t:
+        lines.append(_leader_line(scene, objects, settings))
     return "\n".join(lines)
+
+
+def _leader_line(scene: Scene, objects: list[RenderedObject], settings: PromptSettings) -> str:
+    leader = leader_of(scene, objects)
+    if leader is None:
+        return settings.input["no_leader"]
+    p = settings.precision
+    return settings.input["leader"].format(
+        category=settings.vocabulary["category"][leader.object.category], index=leader.object.index,
+        gap=fmt(leader.gap, p.distance), closing=fmt(leader.closing, p.speed),
+        ttc=fmt(leader.time_to_contact(MAX_TIME_TO_CONTACT), p.distance))
 
 
 def fmt_rows_of_rows(lines: list[np.ndarray], decimals: int) -> str:

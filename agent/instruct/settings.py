@@ -29,6 +29,8 @@ _INPUT_FIELDS = {
     "no_speed_limit": set(), "centerline": {"points"}, "boundaries": {"lines"}, "objects": {"count", "radius"},
     "object": {"category", "index", "box", "pose", "velocity", "prediction"}, "no_objects": {"radius"},
 }
+# optional input lines, both or neither: the object in the ego's way along its route (agent.instruct.objects)
+_LEADER_FIELDS = {"leader": {"category", "index", "gap", "closing", "ttc"}, "no_leader": set()}
 _OUTPUT_FIELDS = {
     "preliminary": {"action"}, "collisions": {"objects"},
     "collision_object": {"category", "index", "where", "distance", "level"}, "collision_separator": set(),
@@ -241,7 +243,10 @@ def parse_settings(data: Any, path: Path) -> PromptSettings:
     precision = _numbers(Precision, _section(data, "precision", path), "precision", path, integer=True)
     if max(vars(precision).values()) > 6:
         raise ConfigError(f"{path}: 'precision' decimals must be at most 6")
-    inp = _templates(_section(data, "input", path), _INPUT_FIELDS, "input", path, exact=False)
+    raw_input = _section(data, "input", path)
+    inp = _templates(raw_input, _INPUT_FIELDS, "input", path, exact=False)
+    if any(name in raw_input for name in _LEADER_FIELDS):
+        inp.update(_templates(raw_input, _LEADER_FIELDS, "input", path, exact=False))
     out = _templates(_section(data, "output", path), _OUTPUT_FIELDS, "output", path, exact=True)
     vocab = _vocabulary(_section(data, "vocabulary", path), path)
     trajectory_format = data.get("trajectory_format", TRAJECTORY_FORMATS[0])

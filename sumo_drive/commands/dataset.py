@@ -37,13 +37,13 @@ def add_parser(sub) -> None:
     p.add_argument("--seeds", default="0-199", help="seed range (0-199) or list; the seed picks the route")
     p.add_argument("--out", type=Path, default=Path("data"), help="output folder (default: data/)")
     p.add_argument("--prompts", type=Path, default=None,
-                   help="prompts YAML (default: the driver's own, else $SUMO_DRIVE_PROMPTS or "
-                        "prompts/instructdriver.yaml)")
+                   help="prompts YAML the samples are written in (default: the driver's own, else "
+                        "$SUMO_DRIVE_PROMPTS or prompts/instructdriver.yaml)")
     p.add_argument("--duration", type=positive("--duration"), default=30.0, help="seconds of expert driving")
     p.add_argument("--workers", type=count("--workers"), default=os.cpu_count() or 1, help="parallel episodes")
     p.add_argument("--driver", type=Path, default=None, metavar="MODEL_DIR",
                    help="on-policy data (DAgger): this model drives without the shield and the rule planner "
-                        "labels every planning instant")
+                        "labels every planning instant; the driver reads its own prompts")
     p.add_argument("--keep-tags", type=_tags, default=(), metavar="TAG,...",
                    help="mining: write only the frames tagged with one of these (e.g. vru_ahead); every frame "
                         "stays in the episode shards")
