@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from agent.config_files import ConfigError
-from agent.instruct.objects import leader_of, select_objects
+from agent.instruct.objects import RenderedObject, leader_of, select_objects
 from agent.instruct.render import MAX_TIME_TO_CONTACT, render_input
 from agent.instruct.settings import REPO_ROOT, load_prompts
 from agent.types import RoutePath
@@ -33,10 +33,11 @@ def test_slower_vehicle_ahead_in_the_lane_leads():
 @pytest.mark.parametrize("agent", [
     vehicle("next lane", 10.0, LANE_W, vx=4.0),  # beside the corridor
     vehicle("behind", -10.0, 0.0, vx=12.0),  # behind the front bumper
-    vehicle("beyond the path", 320.0, 0.0),  # past the end of the route path (the radius would drop it anyway)
+    vehicle("beyond the path", 320.0, 0.0),  # past the end of the route path (at x = 300 m)
 ])
 def test_objects_out_of_the_way_do_not_lead(agent):
-    assert lead(scene(speed=10.0, agents=[agent])) is None
+    # shown by hand: select_objects would drop the far one by its radius before leader_of sees it
+    assert leader_of(scene(speed=10.0, agents=[agent]), [RenderedObject(1, "vehicle", agent)]) is None
 
 
 def test_pedestrian_crossing_the_lane_leads_and_faster_leader_never_closes():
