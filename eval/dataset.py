@@ -43,8 +43,9 @@ SPLITS = ("train", "validation", "test")
 SHARD_DIR = "episodes"
 MANIFEST = "manifest.json"
 _NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
-SCENARIO_TAGS = ("stopped", "signal_green", "signal_yellow", "signal_red", "curve_ahead", "lane_change", "speeding",
-                 "collision_caution", "collision_critical", "vru_near", "vru_ahead", "lead_vehicle", "cruise")
+SCENARIO_TAGS = ("stopped", "waiting_at_red", "signal_green", "signal_yellow", "signal_red", "curve_ahead",
+                 "lane_change", "speeding", "collision_caution", "collision_critical", "vru_near", "vru_ahead",
+                 "lead_vehicle", "cruise")
 
 
 def split_of(seed: int) -> str:
@@ -76,9 +77,10 @@ class DatasetJob:
     keep_tags: tuple[str, ...] = ()  # mining: only frames with one of these tags are written (empty: every frame)
 
     def fingerprint(self) -> str:
-        """What makes shards reusable: the prompts file's text, the options, the episode lengths, the driver."""
+        """What makes shards reusable: the prompts file's text, the options, the episode lengths, the tags, the
+        driver."""
         spec = {"prompts": self.prompts.read_text(encoding="utf-8"), "options": asdict(self.options),
-                "duration": self.duration, "warmup": self.warmup}
+                "duration": self.duration, "warmup": self.warmup, "tags": SCENARIO_TAGS}
         if self.driver is not None:
             spec["driver"] = hashlib.sha256((self.driver / "model.safetensors").read_bytes()).hexdigest()
         return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
@@ -135,6 +137,8 @@ def scenario_tags(scene: Scene, chain: Chain, objects) -> list[str]:
     tags = []
     if scene.ego.speed < 0.5:
         tags.append("stopped")
+        if chain.light == "red" and chain.final == "keep_in_place":
+            tags.append("waiting_at_red")
     if chain.light != "unknown":
         tags.append(f"signal_{chain.light}")
     if chain.preliminary != "straight":

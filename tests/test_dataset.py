@@ -9,7 +9,7 @@ import numpy as np
 from agent.instruct.parse import parse_output
 from agent.instruct.settings import REPO_ROOT, load_prompts
 from agent.planners.rule import RulePlanner
-from agent.types import Pose
+from agent.types import Pose, TrafficLight
 from eval.dataset import (SCENARIO_TAGS, DatasetJob, RuleLabeller, SampleOptions, dedupe_key, episode_samples,
                           expert_futures, labelled_samples, merge, shard_path, split_of)
 from tests.conftest import run_cli
@@ -51,6 +51,19 @@ def test_a_cyclist_ahead_in_the_lane_is_tagged_vru_ahead_and_one_beside_it_is_no
     ahead, beside = tags(0.0), tags(3.2)
     assert "vru_ahead" in ahead and "vru_near" in ahead
     assert "vru_ahead" not in beside and "vru_near" in beside
+
+
+def test_waiting_at_a_red_light_is_tagged_and_moving_off_or_waiting_at_green_is_not():
+    def tags(light, accel):
+        """The ego stands at the stop line, then drives off at `accel` m/s^2 (0: it stays)."""
+        scenes = [dataclasses.replace(s, traffic_light=TrafficLight("tl", 0, light, 1.0),
+                                      ego_world=Pose(0.5 * accel * (s.time - 100.0) ** 2, 0.0, 0.0))
+                  for s in drive(speed=0.0)]
+        return episode_samples(scenes, S, SampleOptions(), META)[0]["meta"]["tags"]
+    waiting, moving_off, at_green = tags("red", 0.0), tags("red", 2.0), tags("green", 0.0)
+    assert "waiting_at_red" in waiting and "stopped" in waiting
+    assert "waiting_at_red" not in moving_off and {"stopped", "signal_red"} <= set(moving_off)
+    assert "waiting_at_red" not in at_green and "stopped" in at_green
 
 
 def test_keep_tags_writes_only_the_tagged_frames_and_every_tag_is_known(tmp_path):
