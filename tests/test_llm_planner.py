@@ -19,7 +19,7 @@ pytest.importorskip("transformers")
 from agent.planners.llm import LLMPlanner, kinematic_violation, reason_kind, stop_poses  # noqa: E402
 
 
-FIXTURE = Path(__file__).parent / "fixtures" / "compact_samples.jsonl"
+FIXTURE = Path(__file__).parent / "fixtures" / "leader_samples.jsonl"  # the bundled model's prompt format
 
 
 class Answer:
@@ -112,7 +112,7 @@ def test_kinematic_limits():
 
 
 def test_the_bundled_model_answers_with_a_chain_and_a_trajectory():
-    """On a real frame (a fixture sample of the compact dataset) the model writes the chain, then 16 steps."""
+    """On a real frame (a fixture sample of the expert dataset) the model writes the chain, then 16 steps."""
     from agent.instruct.parse import parse_output
     from agent.planners.llm import DEFAULT_MODEL
 
@@ -123,6 +123,19 @@ def test_the_bundled_model_answers_with_a_chain_and_a_trajectory():
     got, expert = parse_output(gen.text, p.settings), parse_output(row["output"], p.settings)
     assert got.ok and got.chain.preliminary == "straight" and got.chain.light == "unknown"
     assert np.abs(got.poses[:, :2] - expert.poses[:, :2]).max() < 5.0  # cruising at 13.9 m/s, as the expert
+
+
+def test_the_bundled_model_stays_stopped_at_a_red_light():
+    """The first frame of a scenario that starts with the ego stopped 1 m before a red stop line (grid,
+    west_left_north): the model's trajectory stays there (models that drove off here scored 0 in the scenario)."""
+    from agent.instruct.parse import parse_output
+    from agent.planners.llm import DEFAULT_MODEL
+
+    p = LLMPlanner(DEFAULT_MODEL)
+    row = json.loads((FIXTURE.parent / "red_standstill_sample.jsonl").read_text())
+    got = parse_output(p.decoder.generate(p.settings.prompt(row["instruction"], row["input"])).text, p.settings)
+    assert got.ok and got.chain.light == "red"
+    assert np.abs(got.poses[:, :2]).max() < 0.5
 
 
 def test_the_bundled_cautious_adapter_reads_its_instruction():

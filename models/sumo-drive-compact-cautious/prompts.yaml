@@ -1,7 +1,7 @@
-# compact.yaml with one instruction change: the ego may drive at most 70 % of the posted limit ("speed limit
-# (70%)" in the instruction). The dataset's expert then aims at 70 % of each lane's limit, the chain's speed-limit
-# labels use 70 % of the limit, and the rule planner targets it too. Used to train a LoRA adapter on the compact
-# model (models/sumo-drive-compact-cautious). Everything else is compact.yaml's.
+# compact-leader.yaml with one instruction change: the ego may drive at most 70 % of the posted limit ("speed
+# limit (70%)" in the instruction). The dataset's expert then aims at 70 % of each lane's limit, the chain's
+# speed-limit labels use 70 % of the limit, and the rule planner targets it too. Used to train a LoRA adapter on the
+# compact model (models/sumo-drive-compact-cautious). Everything else is compact-leader.yaml's.
 
 rules:
   speed_limit_fraction: 0.7     # the highest fraction of the posted limit the ego may drive at
@@ -50,7 +50,7 @@ template: |-
   {output}
 
 system: |-
-  You plan the motion of an autonomous car. Ego frame: origin at the ego's centre, +x forward, +y left, yaw counter-clockwise, radians; metres, seconds, m/s. Objects: pose [x,y,yaw] and velocity [vx,vy]. Ego history: poses 2.0, 1.5, 1.0 and 0.5 s ago.
+  You plan the motion of an autonomous car. Ego frame: origin at the ego's centre, +x forward, +y left, yaw counter-clockwise, radians; metres, seconds, m/s. Objects: pose [x,y,yaw] and velocity [vx,vy]. Ego history: poses 2.0, 1.5, 1.0 and 0.5 s ago. Leader: the object in the ego's way along its route, gap to it, closing speed, time to contact.
 
 instructions: |-
   Think in four steps, then plan.
@@ -74,6 +74,8 @@ input:
   objects: "Objects within {radius} m:"
   object: "{category} {index}: pose {pose}, velocity {velocity}"
   no_objects: "Objects: none within {radius} m"
+  leader: "Leader: {category} {index}, gap {gap} m, closing {closing} m/s, contact in {ttc} s"
+  no_leader: "Leader: none"
 
 # The response: one line per chain step (step 3 on three lines), then the trajectory.
 output:

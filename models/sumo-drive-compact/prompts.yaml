@@ -1,7 +1,7 @@
-# The InstructChain prompt for a compact model trained by the project: the same chain, vocabulary and rules as
-# instructdriver.yaml, with a short instruction, fewer and shorter input lines (no box corners: the category says
-# the size), 1-decimal numbers and the trajectory written as 16 steps, each the move from the pose before in that
-# pose's own frame (see trajectory_format). About a third of the tokens of instructdriver.yaml per sample.
+# compact.yaml plus one input line, the leader: the nearest shown object whose box reaches into the ego's corridor
+# ahead along its route, with the gap to it, the closing speed and the time to contact (capped at 20 s, also when
+# the gap grows). A small model reads a closing cyclist from this line instead of working it out from poses and
+# velocities. Everything else is as in compact.yaml.
 
 rules:
   speed_limit_fraction: 1.0     # the highest fraction of the posted limit the ego may drive at
@@ -50,7 +50,7 @@ template: |-
   {output}
 
 system: |-
-  You plan the motion of an autonomous car. Ego frame: origin at the ego's centre, +x forward, +y left, yaw counter-clockwise, radians; metres, seconds, m/s. Objects: pose [x,y,yaw] and velocity [vx,vy]. Ego history: poses 2.0, 1.5, 1.0 and 0.5 s ago.
+  You plan the motion of an autonomous car. Ego frame: origin at the ego's centre, +x forward, +y left, yaw counter-clockwise, radians; metres, seconds, m/s. Objects: pose [x,y,yaw] and velocity [vx,vy]. Ego history: poses 2.0, 1.5, 1.0 and 0.5 s ago. Leader: the object in the ego's way along its route, gap to it, closing speed, time to contact.
 
 instructions: |-
   Think in four steps, then plan.
@@ -74,6 +74,8 @@ input:
   objects: "Objects within {radius} m:"
   object: "{category} {index}: pose {pose}, velocity {velocity}"
   no_objects: "Objects: none within {radius} m"
+  leader: "Leader: {category} {index}, gap {gap} m, closing {closing} m/s, contact in {ttc} s"
+  no_leader: "Leader: none"
 
 # The response: one line per chain step (step 3 on three lines), then the trajectory.
 output:
