@@ -77,8 +77,8 @@ class DatasetJob:
     keep_tags: tuple[str, ...] = ()  # mining: only frames with one of these tags are written (empty: every frame)
 
     def fingerprint(self) -> str:
-        """What makes shards reusable: the prompts file's text, the options, the episode lengths, the tags, the
-        driver."""
+        """What makes shards reusable: the prompts file's text, the options, the episode lengths, the tag names, the
+        driver (a changed definition under an existing tag name is not noticed)."""
         spec = {"prompts": self.prompts.read_text(encoding="utf-8"), "options": asdict(self.options),
                 "duration": self.duration, "warmup": self.warmup, "tags": SCENARIO_TAGS}
         if self.driver is not None:
