@@ -98,16 +98,21 @@ class RoadMap:
         s, _ = geometry.project_to_polyline(np.array([[x, y]]), shape, s_line)
         return float(geometry.interpolate_along(shape, s_line, s)[0, 2])
 
+    def drivable_successors(self, lane_id: str) -> list[str]:
+        """The lanes a car can reach from `lane_id` (walking areas and crossings left out)."""
+        return [s for s in self.lanes[lane_id].successors if s in self.lanes and self.lanes[s].drivable]
+
     def next_lane_on_route(self, lane_id: str, next_edge: str) -> str | None:
-        """The lane (internal lanes followed through) that continues `lane_id` onto `next_edge`, or None."""
-        for succ in self.lanes[lane_id].successors:
-            target = succ
-            while target in self.lanes and self.lanes[target].internal:
-                nxt = self.lanes[target].successors
+        """The lane (drivable internal lanes followed through) that continues `lane_id` onto `next_edge`, or None."""
+        for succ in self.drivable_successors(lane_id):
+            target, seen = succ, set()
+            while self.lanes[target].internal and target not in seen:
+                seen.add(target)
+                nxt = self.drivable_successors(target)
                 if not nxt:
                     break
                 target = nxt[0]
-            if target in self.lanes and self.lanes[target].edge_id == next_edge:
+            if self.lanes[target].edge_id == next_edge:
                 return succ
         return None
 
@@ -121,9 +126,10 @@ class RoadMap:
         while length < min_length:
             lane = self.lanes[current]
             if lane.internal:
-                if not lane.successors:
+                nxt = self.drivable_successors(current)
+                if not nxt:
                     break
-                current = lane.successors[0]
+                current = nxt[0]
             else:
                 if k + 1 >= len(route):
                     break

@@ -46,3 +46,21 @@ def test_drivable_area_and_lane_lookups():
     assert rm.signal_links["a_0"] == [("b_0", "tls", 4)]
     a, b = rm.stop_line_segment("a_0")
     assert np.allclose([a, b], [(100, 1.6), (100, -1.6)])
+
+
+def test_walking_areas_and_crossings_are_never_followed():
+    """A road lane without a sidewalk also leads into the junction's walking areas, which lead round in a cycle of
+    crossings: the route continuation must be found through the drivable internal lane, and must end."""
+    lanes = [
+        lane("a_0", "a", 0, [(0, 0), (100, 0)], successors=[":j_w0_0", ":j_0_0"]),
+        lane(":j_0_0", ":j_0", 0, [(100, 0), (110, 0)], internal=True, successors=["b_0"]),
+        lane("b_0", "b", 0, [(110, 0), (300, 0)]),
+    ]
+    cycle = [(":j_w0_0", [":j_c0_0", "a_0"]), (":j_c0_0", [":j_w1_0"]), (":j_w1_0", [":j_c1_0", "b_0"]),
+             (":j_c1_0", [":j_w0_0"])]
+    for lane_id, succ in cycle:
+        lanes.append(Lane(lane_id, lane_id[:-2], 0, np.array([(100, -3), (110, -3)], float), 2.0, 2.8, True, False,
+                          tuple(succ)))
+    rm = RoadMap({ln.id: ln for ln in lanes}, [], {})
+    assert rm.next_lane_on_route("a_0", "b") == ":j_0_0"
+    assert rm.lane_sequence("a_0", ["a", "b"], 0, 250.0).lane_ids == ("a_0", ":j_0_0", "b_0")

@@ -33,7 +33,9 @@ def _tags(text: str) -> tuple[str, ...]:
 
 def add_parser(sub) -> None:
     p = sub.add_parser("dataset", help="drive expert episodes and write the instruction dataset (JSONL)")
-    p.add_argument("--nets", default="all", help="bundled network names, comma-separated, or 'all' (default)")
+    p.add_argument("--nets", default="all",
+                   help="bundled network names, 'all' (default) and folders of generated networks (sumo-drive "
+                        "networks), comma-separated")
     p.add_argument("--seeds", default="0-199", help="seed range (0-199) or list; the seed picks the route")
     p.add_argument("--out", type=Path, default=Path("data"), help="output folder (default: data/)")
     p.add_argument("--prompts", type=Path, default=None,
@@ -56,22 +58,30 @@ def add_parser(sub) -> None:
 
 
 def _networks(text: str):
+    """Bundled names, 'all' (every bundled network) and folders of generated networks, comma-separated."""
     from agent.networks import bundled_networks
+    from eval.netgen.training import training_networks
 
-    nets = bundled_networks()
-    if not nets:
-        raise ConfigError("no bundled networks found")
-    if text == "all":
-        return tuple(nets.values())
-    names = [n.strip() for n in text.split(",") if n.strip()]
-    unknown = [n for n in names if n not in nets]
-    if unknown or not names:
-        raise ConfigError(f"--nets '{text}': unknown network '{unknown[0] if unknown else text}' "
-                          f"(choose from {', '.join(nets)} or all)")
-    for name in names:
-        if not nets[name].routes:
-            raise ConfigError(f"network '{name}' has no named routes")
-    return tuple(nets[n] for n in names)
+    bundled = bundled_networks()
+    picked = []
+    for entry in [n.strip() for n in text.split(",") if n.strip()] or [text]:
+        if entry == "all":
+            picked += bundled.values()
+        elif entry in bundled:
+            picked.append(bundled[entry])
+        elif os.sep in entry or Path(entry).is_dir():
+            picked += training_networks(Path(entry))
+        else:
+            raise ConfigError(f"--nets '{text}': unknown network '{entry}' (choose from {', '.join(bundled)}, all, "
+                              f"or a folder of generated networks)")
+    names = [n.name for n in picked]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ConfigError(f"--nets '{text}': network '{twice[0]}' is named twice")
+    for net in picked:
+        if not net.routes:
+            raise ConfigError(f"network '{net.name}' has no named routes")
+    return tuple(picked)
 
 
 def _check_out(out: Path) -> None:
