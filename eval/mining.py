@@ -5,6 +5,7 @@ A tagger sees the log rows from the start frame on (0.1 s apart; agents in the w
 """
 from __future__ import annotations
 
+import gzip
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,12 +54,15 @@ class LaneSampler:
 
 
 def roundabout_edges(sumocfg: Path) -> frozenset[str]:
-    """Edges SUMO marks as roundabout edges in the scenario's network file."""
+    """Edges SUMO marks as roundabout edges in the scenario's network file (plain or gzipped)."""
     node = ElementTree.parse(sumocfg).getroot().find("./input/net-file")
     edges: set[str] = set()
     for name in node.get("value", "").split(",") if node is not None else []:
-        for rb in ElementTree.parse(sumocfg.parent / name.strip()).getroot().iter("roundabout"):
-            edges.update(rb.get("edges", "").split())
+        path = sumocfg.parent / name.strip()
+        with (gzip.open(path) if path.suffix == ".gz" else open(path, "rb")) as f:
+            for _, el in ElementTree.iterparse(f):
+                if el.tag == "roundabout":
+                    edges.update(el.get("edges", "").split())
     return frozenset(edges)
 
 

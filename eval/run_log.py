@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from agent.config_files import ConfigError
-from agent.networks import resolve_network
 from eval.net_geometry import net_file_of
+from eval.scenario_networks import resolve_scenario_network
 
 TIME_TOLERANCE = 0.05  # s: half a simulation step
 
@@ -75,7 +75,7 @@ def load_run(run_dir: Path, scenario: str | None = None, net: str | None = None)
     spec = net or metrics.get("network")
     if not spec:
         raise ConfigError(f"{path / 'metrics.json'}: names no network; give one with --net")
-    return EpisodeRun(path, run_dir, rows, metrics, net_file_of(resolve_network(str(spec)).sumocfg))
+    return EpisodeRun(path, run_dir, rows, metrics, net_file_of(resolve_scenario_network(str(spec)).sumocfg))
 
 
 def read_rows(path: Path) -> list[dict[str, Any]]:

@@ -47,16 +47,23 @@ def generated_spec(seed: int, folder: Path) -> str:
     return f"{GENERATED}{seed}#{network_digest(folder)}"
 
 
+def generated_cache(held_out: bool) -> Path:
+    """The cache folder of generated suite networks for this generator and SUMO version."""
+    from eval.netgen.generator import provenance
+
+    p = provenance()
+    return cache_dir() / f"sumo{p['sumo']}-v{p['generator_version']}" / ("held-out" if held_out else "training")
+
+
 def generated_folder(spec: str) -> Path:
     """The folder of `generated:SEED#DIGEST`, built into the cache when missing (one process at a time)."""
-    from eval.netgen.generator import generate, is_held_out, network_name, prepare_folder, provenance
+    from eval.netgen.generator import generate, is_held_out, network_name, prepare_folder
 
     seed_text, _, digest = spec.removeprefix(GENERATED).partition("#")
     if not seed_text.isdigit():
         raise ConfigError(f"network '{spec}': expected generated:SEED#DIGEST")
     seed, held_out = int(seed_text), is_held_out(int(seed_text))
-    p = provenance()
-    out = cache_dir() / f"sumo{p['sumo']}-v{p['generator_version']}" / ("held-out" if held_out else "training")
+    out = generated_cache(held_out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)

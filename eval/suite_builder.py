@@ -23,12 +23,18 @@ HEADER = "Frozen scenario suite: regenerate with `sumo-drive eval --build-suites
          "while this file is unchanged)."
 
 
-def mine(out: Path, seeds: list[int], workers: int, timeout: float,
-         progress: Callable | None = None) -> list[tuple[Scenario, list[str]]]:
-    """Mining runs of every bundled (network, route) x seed (resumable under out/); candidate scenarios with types."""
+def bundled_targets() -> list[tuple[str, list[str]]]:
+    """(network, its route names) of every bundled network."""
     from agent.networks import bundled_networks
+    return [(name, list(network.routes)) for name, network in bundled_networks().items()]
+
+
+def mine(out: Path, targets: list[tuple[str, list[str]]], seeds: list[int], workers: int, timeout: float,
+         progress: Callable | None = None) -> list[tuple[Scenario, list[str]]]:
+    """Mining runs of every (network, route) of `targets` x seed (resumable under out/); candidate scenarios with
+    their types."""
     tasks = [{"kind": "mine", "key": f"mine|{net}/{route}/s{seed}", "network": net, "route": route, "seed": seed}
-             for net, network in bundled_networks().items() for route in network.routes for seed in seeds]
+             for net, routes in targets for route in routes for seed in seeds]
     log = ResultsLog(out / RESULTS_FILE)
     try:
         done = log.done()
@@ -98,7 +104,7 @@ def hardest(pool: Suite, records: list[dict], per_type: int) -> list[Scenario]:
 def build_suites(work: Path, seeds: list[int], workers: int, timeout: float, with_hard: bool = True,
                  suites_dir: Path = SUITES_DIR, progress: Callable | None = None) -> dict[str, Suite]:
     """Mine, then write sumo14-random.yaml, smoke.yaml and (with_hard) sumo14-hard.yaml into suites_dir."""
-    candidates = mine(work / "mining", seeds, workers, timeout, progress)
+    candidates = mine(work / "mining", bundled_targets(), seeds, workers, timeout, progress)
     contiguous = seeds == list(range(seeds[0], seeds[-1] + 1))
     seeds_text = f"{seeds[0]}-{seeds[-1]}" if contiguous else ",".join(map(str, seeds))
     random_about = f"{PER_TYPE} random scenarios per type, mined from expert runs of every bundled route, seeds {seeds_text}"

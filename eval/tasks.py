@@ -32,11 +32,20 @@ def execute(task: dict[str, Any]) -> dict[str, Any]:
     return {**out, "wall_s": round(time.perf_counter() - t0, 3)}
 
 
-def _config(task: dict, **kw):
+ROUTE_FILE = "route.json"  # a reference run's ego route (what `auto` picked), for the scenario episodes
+
+
+def _config(task: dict, reference_dir: Path | None = None, **kw):
+    """The episode of a task; an `auto` route is the one its reference run picked when that is given."""
     from agent.episode import EpisodeConfig
-    from agent.networks import resolve_network, resolve_route
-    net = resolve_network(task["network"])
-    return EpisodeConfig(network=net, route=resolve_route(net, task["route"]), seed=int(task["seed"]), **kw)
+    from agent.networks import AUTO_ROUTE, EgoRoute, resolve_route
+    from eval.scenario_networks import resolve_scenario_network
+    net = resolve_scenario_network(task["network"])
+    route = resolve_route(net, task["route"])
+    if task["route"] == AUTO_ROUTE and reference_dir is not None:
+        picked = json.loads((reference_dir / ROUTE_FILE).read_text())
+        route = EgoRoute(picked["name"], tuple(picked["edges"]), float(picked["depart"]), picked["description"])
+    return EpisodeConfig(network=net, route=route, seed=int(task["seed"]), **kw)
 
 
 def _status(result) -> dict[str, Any]:
@@ -128,6 +137,10 @@ def run_reference(task: dict) -> dict[str, Any]:
     episode = Episode(cfg, make_planner("expert"), (JsonlEpisodeLog(buf),))
     result = episode.run()
     _write_episode(stage, result, buf.getvalue())
+    route = getattr(episode, "route", None)
+    if route is not None:
+        (stage.tmp / ROUTE_FILE).write_text(json.dumps({"name": route.name, "edges": list(route.edges),
+                                                        "depart": route.depart, "description": route.description}))
     write_background(stage.tmp / "background.jsonl.gz", episode.background_log)
     stage.commit()
     return _status(result)
@@ -165,7 +178,7 @@ def run_episode(task: dict) -> dict[str, Any]:
     sc, mode, ref_dir = task["scenario"], task["mode"], Path(task["reference_dir"])
     ref_rows = read_rows(ref_dir / "log.jsonl")
     replay = read_background(ref_dir / "background.jsonl.gz") if mode == "nr" else None
-    cfg = _config(sc, duration=SCENARIO_DURATION, start_time=float(sc["start"]), replay=replay)
+    cfg = _config(sc, ref_dir, duration=SCENARIO_DURATION, start_time=float(sc["start"]), replay=replay)
     planner = make_planner(task["planner"], task.get("model"), task.get("adapter"))
     buf = io.StringIO()
     log = JsonlEpisodeLog(buf)

@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
+GENERATED_SEEDS = (6, 8)  # generated networks the tests build: a T/Y junction (plain XML) and a grid (netgenerate)
 
 
 def run_cli(*args: str, env: dict | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
@@ -44,3 +45,14 @@ def tiny_base(tmp_path_factory) -> Path:
     from tests.tiny_models import model_dir
 
     return model_dir(tmp_path_factory.mktemp("tiny_base"))
+
+
+@pytest.fixture(scope="session")
+def generated_networks(tmp_path_factory) -> dict[int, Path]:
+    """seed -> folder of the generated networks of GENERATED_SEEDS (built once per session; needs eclipse-sumo)."""
+    pytest.importorskip("sumo")
+    from eval.netgen.generator import generate, prepare_folder
+
+    out = tmp_path_factory.mktemp("generated")
+    prepare_folder(out, held_out=False)
+    return {seed: out / generate(seed, out)["name"] for seed in GENERATED_SEEDS}

@@ -1,4 +1,4 @@
-"""Static checks of the bundled SUMO networks in sumo_nets/ (no simulation)."""
+"""Static checks of the bundled SUMO networks in sumo_nets/ and of generated ones (no simulation)."""
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -8,29 +8,41 @@ from pathlib import Path
 import pytest
 import yaml
 
+from tests.conftest import GENERATED_SEEDS
+
 sumolib = pytest.importorskip("sumolib")
 
 NETS_DIR = Path(__file__).resolve().parents[1] / "sumo_nets"
-NETWORKS = sorted(p.name for p in NETS_DIR.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
+BUNDLED = sorted(p.name for p in NETS_DIR.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
+NETWORKS = BUNDLED + [f"generated-{seed}" for seed in GENERATED_SEEDS]
+
+
+@pytest.fixture
+def folder(request) -> Path:
+    """A bundled network's folder, or a generated network's (built once per session)."""
+    name = request.param
+    if name.startswith("generated-"):
+        return request.getfixturevalue("generated_networks")[int(name.removeprefix("generated-"))]
+    return NETS_DIR / name
 
 
 @lru_cache(maxsize=None)
-def load_net(name: str):
-    return sumolib.net.readNet(str(NETS_DIR / name / f"{name}.net.xml"), withInternal=False)
+def load_net(folder: Path):
+    return sumolib.net.readNet(str(folder / f"{folder.name}.net.xml"), withInternal=False)
 
 
-def load_routes(name: str) -> dict:
-    with open(NETS_DIR / name / "routes.yaml", encoding="utf-8") as f:
+def load_routes(folder: Path) -> dict:
+    with open(folder / "routes.yaml", encoding="utf-8") as f:
         return yaml.safe_load(f)
 
 
 def test_networks_found():
-    assert {"intersection", "arterial", "highway", "grid", "roundabout"} <= set(NETWORKS)
+    assert {"intersection", "arterial", "highway", "grid", "roundabout"} <= set(BUNDLED)
 
 
-@pytest.mark.parametrize("name", NETWORKS)
-def test_routes_yaml_schema(name):
-    doc = load_routes(name)
+@pytest.mark.parametrize("folder", NETWORKS, indirect=True)
+def test_routes_yaml_schema(folder):
+    doc = load_routes(folder)
     assert isinstance(doc.get("description"), str) and doc["description"].strip()
     routes = doc.get("routes")
     assert isinstance(routes, dict) and len(routes) >= 2
@@ -42,10 +54,10 @@ def test_routes_yaml_schema(name):
         assert isinstance(r["description"], str) and r["description"].strip(), rname
 
 
-@pytest.mark.parametrize("name", NETWORKS)
-def test_route_edges_exist_and_connect(name):
-    net = load_net(name)
-    for rname, r in load_routes(name)["routes"].items():
+@pytest.mark.parametrize("folder", NETWORKS, indirect=True)
+def test_route_edges_exist_and_connect(folder):
+    net, name = load_net(folder), folder.name
+    for rname, r in load_routes(folder)["routes"].items():
         edges = r["edges"]
         for eid in edges:
             assert net.hasEdge(eid), f"{name}/{rname}: unknown edge {eid}"
@@ -61,9 +73,9 @@ def test_route_edges_exist_and_connect(name):
         assert total >= 600.0, f"{name}/{rname}: route only {total:.0f} m"
 
 
-@pytest.mark.parametrize("name", NETWORKS)
-def test_sumocfg_references_existing_files(name):
-    folder = NETS_DIR / name
+@pytest.mark.parametrize("folder", NETWORKS, indirect=True)
+def test_sumocfg_references_existing_files(folder):
+    name = folder.name
     cfg = folder / f"{name}.sumocfg"
     assert cfg.is_file()
     root = ET.parse(cfg).getroot()

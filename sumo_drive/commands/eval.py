@@ -9,6 +9,7 @@ from pathlib import Path
 
 from agent.config_files import ConfigError
 from agent.planners import LLM_PLANNERS, PLANNER_NAMES
+from eval.scenario_networks import GENERATED
 from sumo_drive.commands.common import add_model_arguments, count, parse_seeds, positive
 
 MODE_CHOICES = ("open", "nr", "r", "all")
@@ -38,6 +39,9 @@ def add_parser(sub) -> None:
                    help="regenerate eval/suites/ (mining runs, rule-planner runs for sumo14-hard) under --out")
     p.add_argument("--seeds", default="0-9", help="seeds mined by --build-suites (default 0-9)")
     p.add_argument("--no-hard", action="store_true", help="with --build-suites: leave sumo14-hard.yaml as it is")
+    p.add_argument("--build-unseen", action="store_true",
+                   help="regenerate eval/suites/unseen.yaml (held-out generated networks and the real scenarios; "
+                        "mining runs under --out)")
 
 
 def _modes(text: str) -> tuple[str, ...]:
@@ -112,6 +116,13 @@ def main(args) -> int:
         for name, suite in suites.items():
             print(f"{name}: {len(suite.scenarios)} scenarios, {len(suite.types())} types")
         return 0
+    if args.build_unseen:
+        from eval.unseen_suite import build_unseen
+        out = _writable(args.out)
+        with _Bar(args.quiet) as bar:
+            suite = build_unseen(out, args.workers, args.timeout, progress=bar)
+        print(f"{suite.name}: {len(suite.scenarios)} scenarios, {len(suite.types())} types")
+        return 0
     from eval.runner import MODES, Batch, run_batch
     from eval.scenarios import first_per_type, load_suite, of_types
     suite = load_suite(args.suite)
@@ -120,6 +131,9 @@ def main(args) -> int:
     if args.per_type is not None:
         suite = first_per_type(suite, args.per_type)
     planners = _planners(args.planner)
+    if any(sc.network.startswith(GENERATED) for sc in suite.scenarios):
+        from eval.netgen.tools import sumo_home
+        sumo_home()  # generated networks are rebuilt from their seeds with the SUMO tools
     if any(p in LLM_PLANNERS for p in planners):
         from agent.llm.model import check_model_dir
         from agent.planners.llm import DEFAULT_MODEL
