@@ -5,7 +5,6 @@ A tagger sees the log rows from the start frame on (0.1 s apart; agents in the w
 """
 from __future__ import annotations
 
-import gzip
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +12,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 
+from agent.sumocfg import config_files, open_xml
 from agent.types import Plan, Scene
 
 STEPS_PER_S = 10
@@ -55,11 +55,9 @@ class LaneSampler:
 
 def roundabout_edges(sumocfg: Path) -> frozenset[str]:
     """Edges SUMO marks as roundabout edges in the scenario's network file (plain or gzipped)."""
-    node = ElementTree.parse(sumocfg).getroot().find("./input/net-file")
     edges: set[str] = set()
-    for name in node.get("value", "").split(",") if node is not None else []:
-        path = sumocfg.parent / name.strip()
-        with (gzip.open(path) if path.suffix == ".gz" else open(path, "rb")) as f:
+    for path in config_files(sumocfg, "net-file"):
+        with open_xml(path) as f:
             for _, el in ElementTree.iterparse(f):
                 if el.tag == "roundabout":
                     edges.update(el.get("edges", "").split())
