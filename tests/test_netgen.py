@@ -59,8 +59,12 @@ def test_the_dataset_drives_generated_networks(generated_networks, tmp_path):
     result = run_cli("dataset", "--nets", str(nets), "--seeds", "0", "--duration", "10", "--workers", "1",
                      "--quiet", "--out", str(tmp_path / "data"), timeout=600)
     assert result.returncode == 0, result.stderr + result.stdout
+    for seed in GENERATED_SEEDS:  # every frame is in the episode's shard (near-duplicates are dropped later)
+        lines = [json.loads(line) for line in (tmp_path / "data" / "episodes" / f"{network_name(seed)}__s0.jsonl")
+                 .read_text().splitlines()]
+        assert lines[-1]["_episode"]["status"] == "completed" and len(lines) > 1
     rows = [json.loads(line) for line in (tmp_path / "data" / "train.jsonl").read_text().splitlines()]
-    assert {r["meta"]["network"] for r in rows} == {network_name(s) for s in GENERATED_SEEDS}
+    assert rows and {r["meta"]["network"] for r in rows} <= {network_name(s) for s in GENERATED_SEEDS}
 
 
 def test_the_dataset_refuses_held_out_networks(generated_networks, tmp_path):

@@ -58,8 +58,9 @@ out = Path(sys.argv[1])
 ref = {"kind": "reference", "network": "intersection", "route": "auto", "seed": 3, "log_from": 25.0, "until": 50,
        "dir": str(out / "ref")}
 sc = {"type": "x", "network": "intersection", "route": "auto", "seed": 3, "start": 28.0}
-results = [execute(ref)] + [execute({"kind": "episode", "scenario": sc, "mode": mode, "planner": "rule",
-                                     "reference_dir": str(out / "ref"), "dir": str(out / mode)}) for mode in ("nr", "r")]
+episodes = [{"kind": "episode", "scenario": sc, "mode": mode, "planner": "rule", "reference_dir": str(out / "ref"),
+             "dir": str(out / mode)} for mode in ("nr", "r")]
+results = [execute(task) for task in [ref, *episodes]]
 print(json.dumps(results))
 """
 

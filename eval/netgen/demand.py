@@ -14,13 +14,16 @@ END = 3600  # s of demand, as the bundled networks
 DENSITIES = {"light": 50.0, "medium": 90.0, "dense": 140.0}  # cars per hour and lane-km at 50 km/h
 REFERENCE_SPEED = 50 / 3.6  # m/s: faster roads carry proportionally more cars per lane-km
 MAX_CARS_PER_HOUR = 3000.0
-VTYPES = """<routes>
-    <vType id="car" vClass="passenger" length="4.5" minGap="2.5" accel="2.6" decel="4.5" sigma="0.5" speedDev="0.1"/>
-    <vType id="truck" vClass="truck" length="10.0" minGap="3.0" accel="1.3" decel="4.0" sigma="0.5" maxSpeed="25.0" speedDev="0.05"/>
-    <vType id="bus" vClass="bus" length="12.0" minGap="3.0" accel="1.2" decel="4.0" sigma="0.5" maxSpeed="22.0" speedDev="0.05"/>
-    <vType id="bike" vClass="bicycle" length="1.8" minGap="1.0" accel="1.2" decel="3.0" sigma="0.5" maxSpeed="6.0" speedDev="0.15"/>
-</routes>
-"""
+VTYPES = "<routes>\n" + "".join(f"    {t}\n" for t in (
+    '<vType id="car" vClass="passenger" length="4.5" minGap="2.5"'
+    ' accel="2.6" decel="4.5" sigma="0.5" speedDev="0.1"/>',
+    '<vType id="truck" vClass="truck" length="10.0" minGap="3.0"'
+    ' accel="1.3" decel="4.0" sigma="0.5" maxSpeed="25.0" speedDev="0.05"/>',
+    '<vType id="bus" vClass="bus" length="12.0" minGap="3.0"'
+    ' accel="1.2" decel="4.0" sigma="0.5" maxSpeed="22.0" speedDev="0.05"/>',
+    '<vType id="bike" vClass="bicycle" length="1.8" minGap="1.0"'
+    ' accel="1.2" decel="3.0" sigma="0.5" maxSpeed="6.0" speedDev="0.15"/>',
+)) + "</routes>\n"
 BUS_STOP_LENGTH = 20.0  # m
 BUS_STOP_DURATION = 20  # s
 
@@ -62,7 +65,8 @@ def _random_trips(workdir: Path, netfile: str, cls: str, per_hour: float, seed: 
     """randomTrips for one class (validated: each trip it keeps has a route); the trip file's name."""
     out = f"trips_{cls}.xml"
     args = ["-n", netfile, "-o", out, "--route-file", f"routed_{cls}.xml", "--seed", seed, "--begin", 0,
-            "--end", END, "--insertion-rate", per_hour, "--prefix", f"{cls}_", "--validate", "--additional-files", "vtypes.xml"]
+            "--end", END, "--insertion-rate", per_hour, "--prefix", f"{cls}_", "--validate",
+            "--additional-files", "vtypes.xml"]
     if cls == "pedestrian":
         args += ["--pedestrians", "--min-distance", 100, "--max-distance", 1500]
     else:

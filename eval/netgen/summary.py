@@ -72,11 +72,15 @@ def table_rows(records: list[dict]) -> list[list[str]]:
     for kind, recs in [*sorted(by_kind.items()), ("all", records)]:
         st = [r["stats"] for r in recs]
         vehicles = [sum(v for k, v in r["demand"]["per_hour"].items() if k != "pedestrian") for r in recs]
+
+        def total(key: str) -> int:
+            return sum(x[key] for x in st)
+
         rows.append([kind, str(len(recs)), _range(s for x in st for s in x["speed_limits_kmh"]),
-                     _range(n for x in st for n in x["lanes"]), str(sum(x["signals"] for x in st)),
-                     f"{sum(x['protected_left_signals'] for x in st)} / {sum(x['permissive_left_signals'] for x in st)}",
-                     f"{sum(x['priority_junctions'] for x in st)} / {sum(x['right_before_left_junctions'] for x in st)}",
-                     str(sum(x["crossings"] for x in st)), f"{sum(x['sidewalk_km'] for x in st):.0f}",
+                     _range(n for x in st for n in x["lanes"]), str(total("signals")),
+                     f"{total('protected_left_signals')} / {total('permissive_left_signals')}",
+                     f"{total('priority_junctions')} / {total('right_before_left_junctions')}",
+                     str(total("crossings")), f"{sum(x['sidewalk_km'] for x in st):.0f}",
                      f"{sum(x['bike_lane_km'] for x in st):.0f}", str(sum(r["demand"]["bus_stops"] for r in recs)),
                      _range(round(v) for v in vehicles),
                      _range(round(r["demand"]["per_hour"].get("pedestrian", 0)) for r in recs)])

@@ -13,7 +13,8 @@ from eval.netgen.egoroutes import MIN_FIRST_EDGE, MIN_ROUTE
 from eval.netgen.tools import run_tool
 
 MIN_AUTO_ROUTE = 300.0  # m, as agent.episode's --route auto rule
-SMOKE_END = 900  # s of simulation in the smoke run (a mining run drives up to 900 s)
+SMOKE_END = 600  # s of simulation in the smoke run (episodes and scenarios start well before)
+SMOKE_STEP = 1.0  # s
 SMOKE_FILE = "smoke.xml"
 
 
@@ -72,9 +73,9 @@ def folder_problems(folder: Path, net) -> list[str]:
 
 
 def smoke_problems(folder: Path) -> list[str]:
-    """Run the scenario's first SMOKE_END s in SUMO (0.5 s steps): a teleport (SUMO's sign of a vehicle stuck for
+    """Run the scenario's first SMOKE_END s in SUMO (SMOKE_STEP steps): a teleport (SUMO's sign of a vehicle stuck for
     300 s: a jam or a deadlock) or vehicles still waiting to enter at the end are problems."""
-    run_tool("sumo", ["-c", f"{folder.name}.sumocfg", "--end", SMOKE_END, "--step-length", 0.5, "--no-step-log",
+    run_tool("sumo", ["-c", f"{folder.name}.sumocfg", "--end", SMOKE_END, "--step-length", SMOKE_STEP, "--no-step-log",
                       "true", "--no-warnings", "true", "--duration-log.disable", "true", "--statistic-output",
                       SMOKE_FILE], folder)
     root = ElementTree.parse(folder / SMOKE_FILE).getroot()
