@@ -1,4 +1,5 @@
-"""Bad input for dataset, train, init-model, eval, render and run: exit 2, one line naming the file or value.
+"""Bad input for dataset, networks, train, init-model, eval, render and run: exit 2, one line naming the file or
+value.
 
 Every case runs the CLI in a fresh process, as a user would; nothing may print a traceback, and a failed command
 leaves no half-written output behind.
@@ -63,6 +64,12 @@ CASES = {
     "dataset prompts not a mapping": (["dataset", "--prompts", "{tmp}/prompts_list.yaml"],
                                       "prompts_list.yaml: expected a mapping"),
     "dataset prompts is a folder": (["dataset", "--prompts", "{tmp}"], "cannot read"),
+    "dataset folder of no networks": (["dataset", "--nets", "{tmp}/empty_run"], "not a folder of generated networks"),
+    # networks
+    "networks held-out seed": (["networks", "--seeds", "12,900000"], "seed 900000 is held out for the unseen suite"),
+    "networks training seed held out": (["networks", "--held-out", "--seeds", "5"], "seed 5 is a training seed"),
+    "networks bad seeds": (["networks", "--seeds", "3-x"], "--seed '3-x'"),
+    "networks no workers": (["networks", "--workers", "0"], "--workers must be at least 1"),
     # train
     "train missing data": (["train", "--data", "{tmp}/absent", "--base", "{tmp}/base"],
                            "absent: data directory not found"),
@@ -114,7 +121,7 @@ CASES = {
     "run llm missing model": (["run", "--planner", "llm", "--model", "/nonexistent"],
                               "/nonexistent: model directory not found"),
 }
-WITH_OUT = ("dataset", "train", "init-model", "eval")
+WITH_OUT = ("dataset", "networks", "train", "init-model", "eval")
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -124,7 +131,7 @@ def test_bad_input_is_one_line_naming_it_and_exit_2(cli, tmp, name):
     out = tmp / "out" / name.replace(" ", "_")
     if args[0] in WITH_OUT:
         args += ["--out", str(out)]
-    if args[0] in ("dataset", "train", "eval", "run"):
+    if args[0] in ("dataset", "networks", "train", "eval", "run"):
         args.append("--quiet")
     result = cli(*args, timeout=120)
     assert result.returncode == 2, result.stderr + result.stdout
@@ -132,7 +139,7 @@ def test_bad_input_is_one_line_naming_it_and_exit_2(cli, tmp, name):
     lines = result.stderr.splitlines()
     assert len(lines) == 1, result.stderr
     assert ERROR_LINE.match(lines[0]) and message in lines[0], lines[0]
-    if args[0] in ("train", "init-model"):
+    if args[0] in ("train", "init-model", "networks"):
         assert not out.exists() or not any(out.iterdir()), f"{out} was left behind"
 
 

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from collections import Counter
 import sys
 from pathlib import Path
 
@@ -69,13 +70,12 @@ def _networks(text: str):
             picked += bundled.values()
         elif entry in bundled:
             picked.append(bundled[entry])
-        elif os.sep in entry or Path(entry).is_dir():
+        elif entry and (os.sep in entry or Path(entry).is_dir()):
             picked += training_networks(Path(entry))
         else:
             raise ConfigError(f"--nets '{text}': unknown network '{entry}' (choose from {', '.join(bundled)}, all, "
                               f"or a folder of generated networks)")
-    names = [n.name for n in picked]
-    twice = sorted({n for n in names if names.count(n) > 1})
+    twice = sorted(name for name, n in Counter(net.name for net in picked).items() if n > 1)
     if twice:
         raise ConfigError(f"--nets '{text}': network '{twice[0]}' is named twice")
     for net in picked:
