@@ -12,7 +12,8 @@ from eval.scenarios import SUITES_DIR, Suite, save_suite
 from eval.suite_builder import HEADER, mine, sample
 
 NET_COUNT = 40  # held-out seeds HELD_OUT_FIRST ... + 39: five networks of each layout kind
-MINING_SEEDS = [0]  # SUMO seeds mined per generated network and route
+MINING_SEEDS = [0]  # SUMO seeds mined per generated network
+MINED_ROUTES = 1  # routes mined per generated network: r0, which turns somewhere when any route does
 REAL_SCENARIOS = ("TAVF-Hamburg",)
 REAL_SEEDS = [0, 1, 2, 3, 4]  # each seed picks its own `auto` route
 PER_TYPE = 5
@@ -27,7 +28,7 @@ def net_seeds() -> list[int]:
 
 
 def generated_targets(workers: int, progress: Callable | None = None) -> list[tuple[str, list[str]]]:
-    """Build the held-out networks into the cache; (generated:SEED#DIGEST, its route names) of each."""
+    """Build the held-out networks into the cache; (generated:SEED#DIGEST, the route names mined) of each."""
     from agent.networks import load_bundled
     from eval.netgen.batch import generate_many
     from eval.netgen.generator import network_name
@@ -40,7 +41,7 @@ def generated_targets(workers: int, progress: Callable | None = None) -> list[tu
     if failed:
         seed, why = sorted(failed.items())[0]
         raise RuntimeError(f"held-out network {seed} could not be generated: {why}")
-    return [(generated_spec(s, out / network_name(s)), list(load_bundled(out / network_name(s)).routes))
+    return [(generated_spec(s, out / network_name(s)), list(load_bundled(out / network_name(s)).routes)[:MINED_ROUTES])
             for s in seeds]
 
 
@@ -56,8 +57,8 @@ def build_unseen(work: Path, workers: int, timeout: float, suites_dir: Path = SU
     order = {t: i for i, t in enumerate(SCENARIO_TYPES)}
     picked.sort(key=lambda sc: order[sc.type])  # stable: per type, the generated networks first
     about = (f"{PER_TYPE} random scenarios per type on {NET_COUNT} generated networks of held-out seeds (never "
-             f"training data), mined from SUMO seed {MINING_SEEDS[0]}, and {REAL_PER_TYPE} per type from --route "
-             f"auto drives on {', '.join(REAL_SCENARIOS)} (seeds {REAL_SEEDS[0]}-{REAL_SEEDS[-1]}, starts up to "
+             f"training data), mined from SUMO seed {MINING_SEEDS[0]} on route r0 of each, and {REAL_PER_TYPE} per "
+             f"type from --route auto drives on {', '.join(REAL_SCENARIOS)} (seeds {REAL_SEEDS[0]}-{REAL_SEEDS[-1]}, starts up to "
              f"{REAL_MAX_START:.0f} s)")
     suite = Suite(NAME, about, tuple(picked))
     save_suite(suite, suites_dir / f"{NAME}.yaml", HEADER.replace("--build-suites", "--build-unseen"))
