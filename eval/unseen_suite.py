@@ -58,8 +58,8 @@ def build_unseen(work: Path, workers: int, timeout: float, suites_dir: Path = SU
     picked.sort(key=lambda sc: order[sc.type])  # stable: per type, the generated networks first
     about = (f"{PER_TYPE} random scenarios per type on {NET_COUNT} generated networks of held-out seeds (never "
              f"training data), mined from SUMO seed {MINING_SEEDS[0]} on route r0 of each, and {REAL_PER_TYPE} per "
-             f"type from --route auto drives on {', '.join(REAL_SCENARIOS)} (seeds {REAL_SEEDS[0]}-{REAL_SEEDS[-1]}, starts up to "
-             f"{REAL_MAX_START:.0f} s)")
+             f"type from --route auto drives on {', '.join(REAL_SCENARIOS)} (seeds {REAL_SEEDS[0]}-{REAL_SEEDS[-1]}, "
+             f"starts up to {REAL_MAX_START:.0f} s)")
     suite = Suite(NAME, about, tuple(picked))
     save_suite(suite, suites_dir / f"{NAME}.yaml", HEADER.replace("--build-suites", "--build-unseen"))
     return suite
