@@ -83,9 +83,6 @@ class PlainNet:
         pts = [(a.x, a.y), *edge.shape, (b.x, b.y)]
         return sum(math.dist(p, q) for p, q in zip(pts, pts[1:]))
 
-    def incoming(self, node_id: str) -> list[Edge]:
-        return [e for e in self.edges.values() if e.dst == node_id]
-
 
 def _edge_xml(net: PlainNet, e: Edge) -> str:
     attrs = {"id": e.id, "from": e.src, "to": e.dst, "priority": e.priority, "numLanes": e.lanes,
