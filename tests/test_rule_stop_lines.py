@@ -1,0 +1,57 @@
+"""Rule planner, stop lines: which red and yellow lines the ego stops for, and how the decision is remembered."""
+from agent.planners.rule.config import RulePlannerConfig
+from agent.planners.rule.stop_lines import MEMORY_SECONDS, StopLineDecisions
+
+from tests.synthetic_scenes import EGO_L, path, scene
+
+CFG = RulePlannerConfig()
+
+
+def decide(decisions, x_line, state, speed, t=0.0):
+    """The stops on a straight path with one line at x_line (front bumper at EGO_L / 2); s0 = 50 (the path starts
+    50 m behind the ego)."""
+    p = path(0.0, stops=[(x_line, state)])
+    return decisions.stops(p, 50.0, scene(speed=speed, t=t), speed)
+
+
+def test_red_line_is_a_stop_unless_too_close_to_brake():
+    assert [u for u, _ in decide(StopLineDecisions(CFG), 40.0, "red", 10.0)] == [40.0]
+    # 14 m/s needs 14^2 / (2 red_decel) = 21.8 m: a line 5 m ahead is passed
+    assert decide(StopLineDecisions(CFG), 0.5 * EGO_L + 5.0, "red", 14.0) == []
+
+
+def test_green_line_and_lines_behind_are_no_stop():
+    assert decide(StopLineDecisions(CFG), 40.0, "green", 10.0) == []
+    assert decide(StopLineDecisions(CFG), 0.0, "red", 0.0) == []  # the front bumper is 2.5 m past it
+
+
+def test_yellow_decision_is_kept_while_it_can_still_be_braked_for():
+    d = StopLineDecisions(CFG)
+    assert decide(d, 40.0, "yellow", 10.0)  # 10^2 / (2 yellow_decel) = 16.7 m < 37.5 m: stop
+    # 16 m ahead at 10 m/s: a fresh decision would go (16.7 m needed), the kept one stops (8.3 m at emergency_decel)
+    assert decide(d, 0.5 * EGO_L + 16.0, "yellow", 10.0, t=0.5)
+    assert decide(StopLineDecisions(CFG), 0.5 * EGO_L + 16.0, "yellow", 10.0, t=0.5) == []
+    # once braking would take more than emergency_decel, it goes
+    assert decide(d, 0.5 * EGO_L + 5.0, "yellow", 10.0, t=1.0) == []
+
+
+def test_a_red_line_once_stopped_for_stays_a_stop():
+    d = StopLineDecisions(CFG)
+    assert decide(d, 40.0, "red", 10.0)
+    # 10 m ahead at 10 m/s: a fresh decision goes (braking at red_decel takes 11.1 m), the kept one stops
+    # (8.3 m at emergency_decel)
+    assert decide(d, 0.5 * EGO_L + 10.0, "red", 10.0, t=0.5)
+    assert decide(StopLineDecisions(CFG), 0.5 * EGO_L + 10.0, "red", 10.0, t=0.5) == []
+
+
+def test_green_clears_and_old_decisions_are_forgotten():
+    d = StopLineDecisions(CFG)
+    decide(d, 40.0, "yellow", 10.0)
+    assert d.memory
+    decide(d, 40.0, "green", 10.0, t=0.5)
+    assert not d.memory
+    decide(d, 40.0, "yellow", 10.0, t=1.0)
+    d.forget_old(1.0 + MEMORY_SECONDS)
+    assert d.memory
+    d.forget_old(1.0 + MEMORY_SECONDS + 0.1)
+    assert not d.memory
