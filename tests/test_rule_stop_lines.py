@@ -1,6 +1,6 @@
 """Rule planner, stop lines: which red and yellow lines the ego stops for, and how the decision is remembered."""
 from agent.planners.rule.config import RulePlannerConfig
-from agent.planners.rule.stop_lines import MEMORY_SECONDS, StopLineDecisions
+from agent.planners.rule.stop_lines import StopLineDecisions
 
 from tests.synthetic_scenes import EGO_L, path, scene
 
@@ -51,7 +51,7 @@ def test_green_clears_and_old_decisions_are_forgotten():
     decide(d, 40.0, "green", 10.0, t=0.5)
     assert not d.memory
     decide(d, 40.0, "yellow", 10.0, t=1.0)
-    d.forget_old(1.0 + MEMORY_SECONDS)
+    d.forget_old(1.0 + CFG.stop_decision_memory)
     assert d.memory
-    d.forget_old(1.0 + MEMORY_SECONDS + 0.1)
+    d.forget_old(1.0 + CFG.stop_decision_memory + 0.1)
     assert not d.memory

@@ -1,9 +1,10 @@
 """Every parameter of the rule planner, in one frozen dataclass (SI units).
 
-This is the one place where the planner's numbers live: each part (reference paths, proposals, forecast, roll-out,
-scoring, emergency brake) reads the fields of its section here and nothing else. A parameter for a new scene input
-(say, how to brake for a speed-limit change ahead, or what to do when a signal is about to switch) is a new field
-in the section of the part that reads it, with its unit and meaning in the comment.
+This is the one place for the planner's behaviour parameters: each part (reference paths, stop lines, proposals,
+forecast, lane choice, roll-out, scoring, emergency brake) reads the fields of its section here. A parameter for a
+new scene input (say, how to brake for a speed-limit change ahead, or what to do when a signal is about to switch)
+is a new field in the section of the part that reads it, with its unit and meaning in the comment. Only the
+numerical grid of the reference paths (step, extent, smoothing) is set in reference.py.
 """
 from __future__ import annotations
 
@@ -24,6 +25,8 @@ class RulePlannerConfig:
     lane_change_time: float = 3.5  # s: the same for a shift of more than `lane_change_shift` (quintic jerk 60 d / T^3)
     lane_change_shift: float = 1.0  # m
     blend_min_remaining: float = 1.0  # m: a remembered blend end closer than this starts a fresh blend
+    blend_memory_time: float = 1.0  # s: a remembered blend older than this is not continued...
+    blend_memory_lateral: float = 1.0  # m: ...nor one whose end lies farther than this from the line
     use_ego_yaw_rate: bool = True  # the blend starts with the ego's current curvature (EgoState.yaw_rate / speed)
     max_blend_curvature: float = 0.05  # 1/m cap on that initial relative curvature
     max_blend_heading_error: float = 0.5  # rad: beyond this the line is a kinematic bicycle tracking the blend
@@ -49,6 +52,8 @@ class RulePlannerConfig:
     stop_margin: float = 1.0  # m the front bumper stops before a stop line, a dead end or the route end
     yellow_decel: float = 3.0  # m/s^2: stop at yellow when the line is farther than v^2 / (2 yellow_decel)
     red_decel: float = 4.5  # m/s^2: stop at red unless closer than v^2 / (2 red_decel) (then it is too late)
+    stop_decision_memory: float = 2.0  # s a stop/go decision at a light is kept without being renewed
+    route_end_slack: float = 5.0  # m: a path that ends before the route's end (or at most this beyond) stops there
     # --- time and vehicle
     dt: float = 0.1  # s IDM step
     horizon: float = 8.0  # s
@@ -70,6 +75,7 @@ class RulePlannerConfig:
     collision_step: float = 0.2  # s between collision checks (TTC: every 0.5 s)
     collision_margin: float = 0.2  # m the ego box is grown by on every side for the collision check
     ttc_threshold: float = 0.95  # s
+    lane_tolerance: float = 0.2  # m the ego box may reach over its lane's edges and still be within one lane
     ttc_probes: tuple[float, ...] = (0.3, 0.6, 0.9)  # s: constant-velocity projections (the TTC monitor's steps)
     stopped_speed: float = 0.05  # m/s: below this the ego is stopped (no collision or TTC is its fault)
     weight_progress: float = 5.0

@@ -20,9 +20,6 @@ from agent.planners.rule.config import RulePlannerConfig
 from agent.planners.rule.reference import Reference
 from agent.types import Scene
 
-BLEND_MEMORY_SECONDS = 1.0  # a remembered blend older than this is not continued
-BLEND_MEMORY_LATERAL = 1.0  # m: nor one whose end lies farther than this from the line
-
 
 @dataclass
 class Line:
@@ -79,12 +76,12 @@ class BlendMemory:
         (so that replanning continues one lateral manoeuvre instead of restarting it), else a fresh one."""
         cfg = self.config
         mem = self.last
-        if mem is not None and 0.0 <= scene.time - mem["time"] <= BLEND_MEMORY_SECONDS and off == mem["offset"] \
+        if mem is not None and 0.0 <= scene.time - mem["time"] <= cfg.blend_memory_time and off == mem["offset"] \
                 and mem["lanes"] & set(ref.path.lane_ids):
             end = geometry.to_frame(np.asarray(mem["end"])[None], (scene.ego_world.x, scene.ego_world.y,
                                                                    scene.ego_world.yaw))
             u_end, lat = ref.line.project(end)
-            if abs(float(lat[0])) < BLEND_MEMORY_LATERAL and float(u_end[0]) > cfg.blend_min_remaining:
+            if abs(float(lat[0])) < cfg.blend_memory_lateral and float(u_end[0]) > cfg.blend_min_remaining:
                 return float(u_end[0])
         shift = abs(ref.lat0 - off)
         t_blend = cfg.lane_change_time if shift > cfg.lane_change_shift else cfg.blend_time

@@ -24,7 +24,6 @@ GRID_STEP = 1.0  # m between grid points (du)
 GRID_BACK = 30.0  # m of grid behind the ego
 EXTENSION = 80.0  # m each path is extended straight beyond its ends (projections and long horizons stay defined)
 SMOOTHING = 5  # grid points of the moving average over the centreline and its curvature
-ROUTE_END_SLACK = 5.0  # m: a path that ends before the route's end (or at most this beyond it) is a stop there
 
 
 @dataclass
@@ -162,7 +161,7 @@ def static_obstacle_u(path: RoutePath, stops: list[tuple[float, StopLine]], end_
     """u of the nearest place the ego must stop at on this path (a stop line, a dead end, the route's end), shifted
     so that the IDM, which keeps idm_s0 to it, ends with the front bumper `stop_margin` before it; inf if none."""
     static_u = min([u for u, _ in stops], default=math.inf)
-    route_end = np.isfinite(scene.route_remaining) and end_u <= scene.route_remaining + ROUTE_END_SLACK
+    route_end = np.isfinite(scene.route_remaining) and end_u <= scene.route_remaining + config.route_end_slack
     if path.dead_end or route_end:
         static_u = min(static_u, end_u)
     return static_u - config.stop_margin + config.idm_s0

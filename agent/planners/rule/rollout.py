@@ -210,7 +210,7 @@ def with_candidate(sim: Rollout, props: Proposals, poses: np.ndarray, ref0: Refe
     row = {"u": u, "v": v, "a": np.diff(v) / config.dt, "x": x, "y": y, "yaw": yaw,
            "kappa": np.where(v > 0.1, yaw_rate / np.maximum(v, 0.1), 0.0)}
     grown = Rollout(**{k: np.vstack([getattr(sim, k), row[k][None]]) for k in row},
-                    lane_ok=(np.abs(lat) + 0.5 * width <= 0.5 * lane_w + 0.2)[None])
+                    lane_ok=(np.abs(lat) + 0.5 * width <= 0.5 * lane_w + config.lane_tolerance)[None])
     props = Proposals(*(np.append(getattr(props, f), value) for f, value in
                         (("line", 0), ("path", 0), ("off", 0.0), ("frac", 0.0), ("blend", 1.0))))
     return grown, props

@@ -22,7 +22,6 @@ from agent.planners.rule.rollout import Rollout
 from agent.types import PLAN_POSES, PLAN_STEP, Scene
 
 SCORE_KEYS = ("no_collision", "drivable_area", "red_light", "progress", "ttc", "speed_limit", "comfort")
-LANE_TOLERANCE = 0.2  # m the ego box may reach over its lane's edge and still be within one lane
 
 
 def score_proposals(scene: Scene, refs: list[Reference], fc: Forecast, sim: Rollout, props: Proposals,
@@ -36,7 +35,7 @@ def score_proposals(scene: Scene, refs: list[Reference], fc: Forecast, sim: Roll
     k5 = np.arange(1, PLAN_POSES + 1) * per  # 0.5 ... 8 s
     t5 = k5 * cfg.dt
     first_fail = np.full(n_p, np.inf)
-    single = single_lane(refs, props, sim.u, width)  # (P, K + 1); rows given by sim come last
+    single = single_lane(refs, props, sim.u, width, cfg)  # (P, K + 1); rows given by sim come last
     if sim.lane_ok is not None:
         single[n_p - len(sim.lane_ok):] = sim.lane_ok
 
@@ -76,11 +75,12 @@ def score_proposals(scene: Scene, refs: list[Reference], fc: Forecast, sim: Roll
             "speed_limit": speed_score, "comfort": comfort_ok}
 
 
-def single_lane(refs: list[Reference], props: Proposals, u: np.ndarray, width: float) -> np.ndarray:
+def single_lane(refs: list[Reference], props: Proposals, u: np.ndarray, width: float,
+                config: RulePlannerConfig) -> np.ndarray:
     """Whether the ego box lies within one lane of its proposal's path at u (P, T)."""
     d = lateral_many(refs, props, u)
     lane_w = sample_along(refs, "width", props.path, u)
-    return np.abs(d) + 0.5 * width <= 0.5 * lane_w + LANE_TOLERANCE
+    return np.abs(d) + 0.5 * width <= 0.5 * lane_w + config.lane_tolerance
 
 
 def collisions_and_ttc(fc: Forecast, sim: Rollout, single: np.ndarray, k5: np.ndarray, t5: np.ndarray,

@@ -4,14 +4,12 @@ A yellow line is a stop if the ego is farther from it than it needs to brake at 
 kept while the light stays yellow, unless stopping would now take more than emergency_decel. A red line is a stop
 unless the ego is already closer than it needs to brake at red_decel; a line once stopped for stays a stop while
 the ego can still brake for it at emergency_decel. A green (or switched-off) light, or a line behind the front
-bumper, clears the decision; a decision not renewed for MEMORY_SECONDS is forgotten.
+bumper, clears the decision; a decision not renewed for stop_decision_memory s is forgotten.
 """
 from __future__ import annotations
 
 from agent.planners.rule.config import RulePlannerConfig
 from agent.types import RoutePath, Scene, StopLine
-
-MEMORY_SECONDS = 2.0
 
 
 class StopLineDecisions:
@@ -22,8 +20,8 @@ class StopLineDecisions:
         self.memory: dict[tuple[str, int], tuple[str, float]] = {}  # (tls, link) -> (decision, scene time)
 
     def forget_old(self, time: float) -> None:
-        """Drop the decisions last renewed more than MEMORY_SECONDS before `time`."""
-        self.memory = {k: v for k, v in self.memory.items() if time - v[1] <= MEMORY_SECONDS}
+        """Drop the decisions last renewed more than stop_decision_memory s before `time`."""
+        self.memory = {k: v for k, v in self.memory.items() if time - v[1] <= self.config.stop_decision_memory}
 
     def stops(self, path: RoutePath, s0: float, scene: Scene, v0: float) -> list[tuple[float, StopLine]]:
         """The lines of `path` the ego stops for, as (u of the line, line); `s0` is the ego's arc length on it."""
