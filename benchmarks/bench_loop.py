@@ -21,14 +21,16 @@ from agent.planners import make_planner
 from agent.sim import STEP_LENGTH, Simulation
 from agent.types import Plan, Scene
 
-# cProfile function names -> the part of the loop they belong to (cumulative time of the outermost match)
+# cProfile function names -> the part of the loop they belong to (cumulative time of the outermost match); a
+# tuple of file names matches any of them
+MONITOR_FILES = ("monitors/collisions.py", "monitors/road_rules.py", "monitors/motion.py")
 PARTS = {
     "simulator step": ("sim.py", "step"),
     "simulator reads": ("sim.py", "read_neighbors"),
     "scene extraction": ("scene.py", "build"),
-    "planner": ("rule.py", "plan"),
+    "planner": ("rule/planner.py", "plan"),
     "follower": ("follower.py", "pose_at"),
-    "monitors": ("monitors.py", "update"),
+    "monitors": (MONITOR_FILES, "update"),
     "stop-line candidates": ("scene.py", "stop_line_candidates"),
 }
 
