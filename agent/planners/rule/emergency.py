@@ -1,7 +1,6 @@
 """The emergency brake: the plan when every proposal fails a multiplier within emergency_time.
 
-The ego brakes at emergency_decel to a stop along paths[0] (the line of its centreline proposal), keeping the lane it
-is in rather than swerving.
+The ego brakes at emergency_decel to a stop along the line of path 0's centreline proposal (the lane it is in).
 """
 from __future__ import annotations
 
