@@ -44,6 +44,8 @@ class EpisodeConfig:
     # does not drive (the expert replays its own log)
     record_background: bool = False  # keep every step's vehicles and persons in Episode.background_log (for a replay)
     expert_speed_factor: float = 1.0  # SUMO's driver of the ego aims at this fraction of the lane limit
+    sumo_output: Path | None = None  # where SUMO's log and the scenario's own outputs go (default: nowhere kept)
+    verbose: bool = False  # SUMO's console text on the console too
 
 
 @dataclass
@@ -120,7 +122,8 @@ class Episode:
         cfg = self.config
         start_wall = wallclock.perf_counter()
         try:
-            sim = Simulation(cfg.network.sumocfg, cfg.seed, gui=cfg.gui, demand_vehicles=cfg.replay is None)
+            sim = Simulation(cfg.network.sumocfg, cfg.seed, gui=cfg.gui, demand_vehicles=cfg.replay is None,
+                             output_dir=cfg.sumo_output, verbose=cfg.verbose)
         except SimulationError as exc:
             return self._result("error", str(exc), {}, [], [], start_wall, 0)
         try:

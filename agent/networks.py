@@ -7,6 +7,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from agent.config_files import ConfigError, load_yaml
+from agent.sumocfg import check_xml, config_entries, open_xml, read_config
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 AUTO_ROUTE = "auto"
@@ -73,41 +74,42 @@ def bundled_networks() -> dict[str, Network]:
 
 
 def check_sumocfg(path: Path) -> None:
-    """A .sumocfg must be well-formed XML whose net-file exists (SUMO's own message would be a wall of text)."""
-    try:
-        root = ElementTree.parse(path).getroot()
-    except ElementTree.ParseError as exc:
-        raise ConfigError(f"{path}:{exc.position[0]}: malformed XML ({exc.msg if hasattr(exc, 'msg') else exc})") \
-            from None
-    net = root.find("./input/net-file")
-    if net is None or not net.get("value"):
+    """A .sumocfg must be well-formed XML whose net-file is a SUMO network and whose route and additional files
+    exist and are well-formed (plain or gzipped): SUMO's own message would be a wall of text, or a crash."""
+    root = read_config(path)
+    nets = config_entries(path, "net-file", root)
+    if not nets:
         raise ConfigError(f"{path}: no <input><net-file value=...> given")
-    for name in net.get("value").split(","):
-        net_path = path.parent / name.strip()
+    for name, net_path in nets:
         if not net_path.is_file():
-            raise ConfigError(f"{path}: net-file '{name.strip()}' not found")
+            raise ConfigError(f"{path}: net-file '{name}' not found")
         check_net_file(net_path)
-    routes = root.find("./input/route-files")
-    for name in (routes.get("value", "").split(",") if routes is not None else []):
-        if name.strip() and not (path.parent / name.strip()).is_file():
-            raise ConfigError(f"{path}: route-file '{name.strip()}' not found")
+    for option in ("route-files", "additional-files"):
+        for name, file in config_entries(path, option, root):
+            if not file.is_file():
+                raise ConfigError(f"{path}: {option[:-1]} '{name}' not found")
+            check_xml(file)
 
 
 def check_net_file(path: Path) -> None:
-    """A SUMO network must be well-formed XML with a <net> root and lanes: libsumo crashes the process otherwise."""
+    """A SUMO network must be well-formed XML (plain or gzipped) with a <net> root and lanes: libsumo crashes the
+    process otherwise."""
     lanes = 0
     try:
-        events = ElementTree.iterparse(path, events=("start",))
-        _, root = next(events)
-        if root.tag != "net":
-            raise ConfigError(f"{path}: not a SUMO network (root element <{root.tag}>, expected <net>)")
-        for _, element in events:
-            lanes += element.tag == "lane"
-            element.clear()
+        with open_xml(path) as f:
+            events = ElementTree.iterparse(f, events=("start",))
+            _, root = next(events)
+            if root.tag != "net":
+                raise ConfigError(f"{path}: not a SUMO network (root element <{root.tag}>, expected <net>)")
+            for _, element in events:
+                lanes += element.tag == "lane"
+                element.clear()
     except ElementTree.ParseError as exc:
         raise ConfigError(f"{path}:{exc.position[0]}: malformed XML") from None
     except StopIteration:
         raise ConfigError(f"{path}: empty file") from None
+    except (OSError, EOFError) as exc:  # a truncated or corrupt gzip stream
+        raise ConfigError(f"{path}: cannot read ({exc})") from None
     if lanes == 0:
         raise ConfigError(f"{path}: the network has no lanes")
 

@@ -5,6 +5,7 @@ positions are converted here, through agent.geometry.
 """
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 from dataclasses import dataclass
@@ -15,6 +16,7 @@ import numpy as np
 
 from agent import geometry
 from agent.roadmap import Lane, RoadMap
+from agent.sumocfg import config_files, parse_xml, redirected_outputs
 
 STEP_LENGTH = 0.1  # s
 EGO_ID = "ego"
@@ -31,6 +33,10 @@ MEASUREMENT_OPTIONS = (
     "--time-to-teleport", "-1",
     "--lanechange.duration", "3",  # lane changes take 3 s instead of one step (SUMO jumps sideways otherwise)
 )
+# SUMO's console text that a scenario's own configuration may switch on (verbose loading, trip statistics)
+QUIET_OPTIONS = ("--no-step-log", "true", "--no-warnings", "true", "--duration-log.disable", "true",
+                 "--duration-log.statistics", "false")
+SUMO_LOG = "sumo.log"  # SUMO's messages, in the output folder
 
 
 VEHICLE_DEMAND_TAGS = ("vehicle", "flow", "trip")
@@ -147,14 +153,11 @@ BackgroundRecord = VehicleRecord | PersonRecord
 def replay_free_demand(sumocfg: str | Path, out_path: Path) -> Path:
     """Write the scenario's route files minus every vehicle, flow, trip, person and personFlow (vTypes, routes and
     the rest stay) to out_path: a replay run adds and places the whole recorded background itself."""
-    sumocfg = Path(sumocfg)
-    node = ElementTree.parse(sumocfg).getroot().find("./input/route-files")
     merged = ElementTree.Element("routes")
-    for name in (node.get("value", "").split(",") if node is not None else []):
-        if name.strip():
-            for child in ElementTree.parse(sumocfg.parent / name.strip()).getroot():
-                if child.tag not in REPLAY_DROPPED_TAGS:
-                    merged.append(child)
+    for path in config_files(Path(sumocfg), "route-files"):
+        for child in parse_xml(path):
+            if child.tag not in REPLAY_DROPPED_TAGS:
+                merged.append(child)
     ElementTree.ElementTree(merged).write(out_path, encoding="unicode")
     return out_path
 
@@ -170,24 +173,29 @@ class Simulation:
     """One running SUMO simulation (libsumo allows one per process)."""
 
     def __init__(self, sumocfg: str | Path, seed: int, gui: bool = False, extra_args: tuple[str, ...] = (),
-                 demand_vehicles: bool = True):
+                 demand_vehicles: bool = True, output_dir: Path | None = None, verbose: bool = False):
         """`demand_vehicles` False loads the scenario's demand without its vehicles and persons (for a replayed
-        background)."""
+        background). SUMO's console text goes to `output_dir`/sumo.log (nowhere without one), and to the console
+        too with `verbose`; the outputs and logs the configuration sets go into `output_dir` (else a temporary
+        folder), never beside the scenario's files."""
         self._sim = _backend(gui)
         self._tc = self._sim.constants
-        self._tmp = None
+        self._tmp = tempfile.TemporaryDirectory(prefix="sumo-drive-")
         if not demand_vehicles:
-            self._tmp = tempfile.TemporaryDirectory(prefix="sumo-drive-")
             demand = replay_free_demand(sumocfg, Path(self._tmp.name) / "demand.rou.xml")
             extra_args = (*extra_args, "--route-files", str(demand))
+        outputs = Path(output_dir) if output_dir is not None else Path(self._tmp.name)
+        outputs.mkdir(parents=True, exist_ok=True)
+        log = outputs / SUMO_LOG if output_dir is not None else Path(os.devnull)
         args = [_sumo_binary(gui), "-c", str(sumocfg), "--step-length", str(STEP_LENGTH), "--seed", str(int(seed)),
-                *MEASUREMENT_OPTIONS, "--no-step-log", "true", "--no-warnings", "true",
-                "--duration-log.disable", "true", *extra_args]
+                *MEASUREMENT_OPTIONS, *redirected_outputs(Path(sumocfg), outputs), "--log", str(log),
+                "--verbose", str(verbose).lower(), *QUIET_OPTIONS, *extra_args]
         if gui:
             args += ["--start", "--quit-on-end"]
         try:
             self._sim.start(args)
         except Exception as exc:  # libsumo raises its own TraCIException / FatalTraCIError
+            self._tmp.cleanup()
             raise SimulationError(f"SUMO could not start {sumocfg}: {exc}") from exc
         self._subscribed = False
         self._type_sizes: dict[str, tuple[float, float]] = {}
@@ -207,8 +215,7 @@ class Simulation:
             self._sim.close()
         except Exception:
             pass  # closing a simulation that already failed must not raise
-        if self._tmp is not None:
-            self._tmp.cleanup()
+        self._tmp.cleanup()
 
     def __enter__(self) -> "Simulation":
         return self

@@ -10,13 +10,13 @@ import os
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from xml.etree import ElementTree
 
 import numpy as np
 import shapely
 import sumolib
 
 from agent.config_files import ConfigError
+from agent.sumocfg import net_file_of  # noqa: F401  (the renderer's callers find it here)
 
 STRIPE_PITCH = 1.0  # m between zebra stripes along a crossing
 STRIPE_WIDTH = 0.5  # m
@@ -36,21 +36,6 @@ class NetGeometry:
     edges: list[np.ndarray]  # outer boundaries of the drivable part of an edge (drawn solid)
     stop_lines: dict[str, np.ndarray]  # signalised lane id -> (2, 2) segment across its end
     bounds: tuple[float, float, float, float]
-
-
-def net_file_of(sumocfg: Path) -> Path:
-    """The (first) network file that a .sumocfg names."""
-    try:
-        root = ElementTree.parse(sumocfg).getroot()
-    except (OSError, ElementTree.ParseError) as exc:
-        raise ConfigError(f"{sumocfg}: cannot read ({exc})") from None
-    net = root.find("./input/net-file")
-    if net is None or not net.get("value"):
-        raise ConfigError(f"{sumocfg}: no <input><net-file value=...> given")
-    path = sumocfg.parent / net.get("value").split(",")[0].strip()
-    if not path.is_file():
-        raise ConfigError(f"{sumocfg}: net-file '{path.name}' not found")
-    return path
 
 
 def load_net_geometry(net_file: Path) -> NetGeometry:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from agent.config_files import ConfigError
@@ -28,6 +29,8 @@ def add_parser(sub) -> None:
     run.add_argument("--render", type=Path, default=None,
                      help="draw each episode into FILE.gif or FILE.mp4 while it drives (off by default)")
     run.add_argument("--quiet", action="store_true", help="print only the summary table")
+    run.add_argument("--verbose", action="store_true",
+                     help="show SUMO's own console text (otherwise it goes to OUT/sumo/sumo.log, or nowhere)")
 
 
 def _episodes(args) -> list[tuple]:
@@ -74,6 +77,8 @@ def main(args) -> int:
                 single = len(pairs) == 1 and len(seeds) == 1
                 out_dir = args.out if single else args.out / f"{net.name}__{route.name if route else 'auto'}__s{seed}"
                 out_dir.mkdir(parents=True, exist_ok=True)
+                config = replace(config, sumo_output=out_dir / "sumo")
+            config = replace(config, verbose=args.verbose)
             if not args.quiet:
                 print(f"driving {net.name} / {route.name if route else 'auto'} / seed {seed} with {args.planner} ...",
                       file=sys.stderr)
