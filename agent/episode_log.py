@@ -2,7 +2,8 @@
 
 Row fields: `t` (s), `ego` [x, y, yaw] box centre, `v` commanded speed, `progress` (m), `limit` (m/s),
 `agents` [[id, category, x, y, yaw, length, width, speed], ...] within the context radius, `signals`
-[[tls, link, state, ax, ay, bx, by], ...] for stop lines near the ego, `events` when a monitor fired; at each
+[[tls, link, state, ax, ay, bx, by], ...] for the stop lines near the ego and the next signal's on the route (at
+any distance), `events` when a monitor fired; at each
 planning instant also `plan` (16 world poses), `chain` and `plan_meta`. Everything is in world coordinates, so a
 log can be scored and drawn without the simulator.
 """
@@ -13,11 +14,21 @@ import math
 from typing import Any, TextIO
 
 from agent import geometry
-from agent.types import Event, Plan, Scene, StepFrame
+from agent.types import Event, Plan, Scene, StepFrame, StopLineCrossingCandidate
 
 
 def _r(v: float, nd: int = 3) -> float:
     return round(float(v), nd)
+
+
+def _signals(frame: StepFrame) -> list[StopLineCrossingCandidate]:
+    """The stop lines near the ego, and the next signal's on the route when it is not one of them."""
+    lines = list(frame.stop_lines)
+    ahead = frame.signal_ahead
+    if ahead is not None and all((s.tls_id, s.link_index, s.a) != (ahead.tls_id, ahead.link_index, ahead.a)
+                                 for s in lines):
+        lines.append(ahead)
+    return lines
 
 
 class JsonlEpisodeLog:
@@ -45,7 +56,7 @@ class JsonlEpisodeLog:
             "agents": [[nb.ids[i], nb.categories[i], _r(nb.x[i], 2), _r(nb.y[i], 2), _r(nb.yaw[i]),
                         _r(nb.length[i], 2), _r(nb.width[i], 2), _r(nb.speed[i], 2)] for i in range(len(nb))],
             "signals": [[s.tls_id, s.link_index, s.state, _r(s.a[0], 2), _r(s.a[1], 2), _r(s.b[0], 2), _r(s.b[1], 2)]
-                        for s in frame.stop_lines],
+                        for s in _signals(frame)],
         }
         if events:
             row["events"] = [{"kind": e.kind, **e.details} for e in events]

@@ -153,6 +153,20 @@ class SceneBuilder:
 
     def __init__(self, roadmap: RoadMap):
         self.roadmap = roadmap
+        self._incoming: dict[tuple[str, int], str] = {}  # (tls, link index) -> the incoming lane it controls
+        for (incoming, _outgoing), link in sorted(roadmap.controlled_links.items()):
+            self._incoming.setdefault(link, incoming)
+
+    def signal_ahead(self, next_signal: tuple[str, int, float, str] | None) -> StopLineCrossingCandidate | None:
+        """The stop line of the next signal on the route, whatever its distance, with the state of the ego's link."""
+        if next_signal is None:
+            return None
+        tls, index, _distance, state = next_signal
+        lane = self._incoming.get((tls, index))
+        if lane is None:
+            return None
+        a, b = self.roadmap.stop_line_segment(lane)
+        return StopLineCrossingCandidate(a, b, tls, index, state)
 
     # ------------------------------------------------------------ Scene (planner input)
     def build(self, time: float, ego: EgoReading, track: EgoTrack, neighbors: list[RawNeighbor],

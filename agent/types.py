@@ -193,3 +193,4 @@ class StepFrame:
     neighbors: Neighbors
     stop_lines: tuple[StopLineCrossingCandidate, ...]
     sumo_collisions: tuple[tuple[str, str], ...]  # (collider, victim) pairs SUMO reported this step
+    signal_ahead: StopLineCrossingCandidate | None = None  # the next signal on the route at any distance (for logs)

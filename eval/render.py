@@ -23,6 +23,8 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch, Polygon, Rectangle  # noqa: E402
 
+from agent.instruct.parse import parse_chain  # noqa: E402
+from agent.instruct.settings import load_prompts  # noqa: E402
 from eval.net_geometry import NetGeometry  # noqa: E402
 
 EGO_COLOR = "#1c7ed6"
@@ -44,6 +46,7 @@ FIG_SIZE = (12.8, 7.2)  # inches; the map is the left square
 EVENT_FLASH = 1.0  # s an event stays on the map banner
 CHAIN_WIDTH = 64  # characters per chain line
 EVENT_WIDTH = 70  # characters of an event line in the panel
+DRIVEN_WIDTH = 56  # characters of the Driven row
 
 
 def box(x: float, y: float, yaw: float, length: float, width: float) -> np.ndarray:
@@ -84,6 +87,24 @@ def event_text(event: dict[str, Any]) -> str:
     if kind == "low_ttc":
         return f"time to collision {event.get('ttc', 0.0):.2f} s ({event.get('other_id')})"
     return kind.replace("_", " ")
+
+
+def meta_action(plan_row: dict[str, Any]) -> str | None:
+    """The meta action of a logged plan: its chain's final action (in the words of the project's prompts), else
+    what the planner's metadata calls it."""
+    chain = parse_chain(plan_row.get("chain") or "", load_prompts())
+    if chain is not None and chain.final is not None:
+        return load_prompts().final_phrase(chain.final)
+    meta = plan_row.get("plan_meta", {})
+    return meta.get("meta_action") or meta.get("proposal")
+
+
+def driven_text(meta: dict[str, Any]) -> str:
+    """Whose trajectory an LLM planner drove at a plan, and why not the model's."""
+    if meta.get("driven") == "llm":
+        return "the model's plan"
+    reason = meta.get("llm_reason", "ok")
+    return "the rule planner's plan (" + ("it scored higher" if reason == "ok" else reason) + ")"
 
 
 class FrameRenderer:
@@ -260,15 +281,17 @@ class FrameRenderer:
                  fontsize=11, weight="bold", color=SIGNAL_COLORS.get(state, INK))
             y -= 0.045
         meta = (plan_row or {}).get("plan_meta", {})
-        action = meta.get("meta_action") or meta.get("proposal")
+        action = meta_action(plan_row or {})
         if action:
             text(left, y, "Action", fontsize=11, color=MUTED)
-            detail = f"  ·  target {meta['target_speed']:.1f} m/s" if isinstance(meta.get("target_speed"),
-                                                                                  (int, float)) else ""
-            text(0.22, y, f"{action}{detail}", fontsize=11, color=INK, family="monospace")
+            text(0.22, y, action, fontsize=11, color=INK, family="monospace")
+            y -= 0.045
+        if meta.get("driven"):
+            text(left, y, "Driven", fontsize=11, color=MUTED)
+            text(0.22, y, textwrap.shorten(driven_text(meta), DRIVEN_WIDTH, placeholder=" ..."), fontsize=11,
+                 color=INK)
             y -= 0.045
         flags = [k.replace("_", " ") for k in ("emergency_brake",) if meta.get(k)]
-        flags += [f"{k.replace('_', ' ')}: {v}" for k, v in meta.items() if k.startswith("fallback") and v]
         if flags:
             text(0.22, y, "  ·  ".join(flags).upper(), fontsize=11, weight="bold", color=ALERT)
             y -= 0.045

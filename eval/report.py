@@ -26,6 +26,14 @@ def episode_value(rec: dict[str, Any], field: str) -> float | None:
     return None if value is None else float(value)
 
 
+def miss_gated_share(records: list[dict]) -> float | None:
+    """Percent of open-loop episodes that OLS scores 0 because a horizon's miss rate is above the bound (None when
+    no episode was scored): an OLS near 0 with a high share is the miss-rate gate, not the displacement errors."""
+    gates = [r["scores"]["miss_rate_ok"] for r in records
+             if r.get("status") == "ok" and (r.get("scores") or {}).get("miss_rate_ok") is not None]
+    return 100.0 * sum(not ok for ok in gates) / len(gates) if gates else None
+
+
 def _mean(values: list[float | None]) -> float | None:
     vals = [v for v in values if v is not None]
     return 100.0 * sum(vals) / len(vals) if vals else None
@@ -47,6 +55,7 @@ def table_rows(records: list[dict], by_type: bool = False) -> list[dict[str, Any
             row["type"] = key[2]
         for label, mode, field in COLUMNS:
             row[label] = _mean([episode_value(r, field) for r in by_mode.get(mode, [])])
+        row["OLS miss-gated %"] = miss_gated_share(by_mode.get("open", []))
         stats = [r["planner_stats"] for mode in ("nr", "r") for r in by_mode.get(mode, []) if r.get("planner_stats")]
         calls = sum(s.get("calls", 0) for s in stats)
         row["LLM driven %"] = 100.0 * sum(s.get("driven_llm", 0) for s in stats) / calls if calls else None
@@ -91,7 +100,7 @@ def write_reports(records: list[dict], out: Path) -> dict[str, list[dict]]:
 
 def figure_rows(records: list[dict], out: Path, mode: str) -> list[dict[str, Any]]:
     """Closed-loop results of one mode as eval.report_plots rows (CLS in 0..100, the episode folder for
-    thumbnails, the planner's median latency per scenario from its timing.json)."""
+    thumbnails, every planner call's latency from its timing.json, the model's rejected plans by reason)."""
     rows = []
     for rec in records:
         if rec.get("kind") != "episode" or rec.get("mode") != mode or rec.get("status") != "ok":
@@ -99,10 +108,13 @@ def figure_rows(records: list[dict], out: Path, mode: str) -> list[dict[str, Any
         run_dir = episode_dir(out, rec["planner"], mode, rec["scenario_id"])
         timing_file = run_dir / "timing.json"
         timing = json.loads(timing_file.read_text()) if timing_file.is_file() else {}
-        median = timing.get("planner_ms_median")
+        latency = timing.get("planner_ms")
+        if latency is None:  # a run from before per-call latencies were kept: its median stands for it
+            latency = [timing["planner_ms_median"]] if timing.get("planner_ms_median") is not None else []
+        stats = rec.get("planner_stats") or {}
+        rejected = {k.removeprefix("rejected_"): n for k, n in stats.items() if k.startswith("rejected_")}
         rows.append({"scenario_id": rec["scenario_id"], "type": rec["type"], "planner": rec["planner"],
-                     "scores": {"CLS": 100.0 * rec["scores"]["cls"]},
-                     "latency_ms": [median] if median is not None else [],
+                     "scores": {"CLS": 100.0 * rec["scores"]["cls"]}, "latency_ms": latency, "fallbacks": rejected,
                      "run_dir": str(run_dir) if (run_dir / "log.jsonl").is_file() else None})
     return rows
 

@@ -36,7 +36,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 PALETTE = ("#1c7ed6", "#e8590c", "#37b24d", "#ae3ec9", "#f59f00", "#0ca678", "#e03131", "#495057")
-THUMBNAIL_DPI = 40.0  # 512 x 288 pixels
+THUMBNAIL_DPI = 80.0  # 1024 x 576 pixels: the panel text stays readable
 
 Row = dict[str, Any]
 

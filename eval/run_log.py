@@ -1,7 +1,7 @@
 """A finished episode on disk (`sumo-drive run --out DIR`): its log rows, metrics, network and the expert's log.
 
 `load_run(run_dir, scenario)` picks the episode (a run of several episodes holds one sub-folder each), reads
-`log.jsonl` and `metrics.json` and finds the network file; `find_expert` looks for the expert's log of the same
+`log.jsonl` and `metrics.json` and finds the network file (the one the run logged, else its network's); `find_expert` looks for the expert's log of the same
 network, route and seed next to it. Problems raise ConfigError with one line naming the file.
 """
 from __future__ import annotations
@@ -72,6 +72,9 @@ def load_run(run_dir: Path, scenario: str | None = None, net: str | None = None)
         path = found[0]
     rows = read_rows(path / "log.jsonl")
     metrics = _read_json(path / "metrics.json")
+    logged = metrics.get("net_file")
+    if net is None and logged and Path(logged).is_file():  # the network file SUMO ran on (any scenario, attached)
+        return EpisodeRun(path, run_dir, rows, metrics, Path(logged))
     spec = net or metrics.get("network")
     if not spec:
         raise ConfigError(f"{path / 'metrics.json'}: names no network; give one with --net")

@@ -10,7 +10,7 @@ from matplotlib.colors import to_rgb
 from agent.config_files import ConfigError
 from eval import animate
 from eval.net_geometry import load_net_geometry
-from eval.render import EGO_COLOR, SIGNAL_COLORS, FrameRenderer
+from eval.render import EGO_COLOR, SIGNAL_COLORS, FrameRenderer, driven_text, meta_action
 from eval.report_plots import fallback_reasons, worst_scenarios, write_report
 from eval.run_log import find_expert, load_run
 from sumo_drive.cli import main as cli_main
@@ -137,3 +137,63 @@ def test_report_from_plain_rows(tmp_path, run_dir):
     for name in ("scores.png", "latency.png", "fallbacks.png"):
         assert (report.parent / name).is_file() and name in text
     assert "thumbnails/00.png" in text and (report.parent / "thumbnails" / "00.png").is_file()
+    assert iio.imread(report.parent / "thumbnails" / "00.png").shape[:2] == (576, 1024)  # the panel text reads
+
+
+CHAIN = """1. Preliminary action: go straight
+2. Collision considerations: none
+3. Traffic light: red, stop at the stop line
+Speed limit: safe
+Lane lines: within the lane
+4. Final action: keep in place"""
+
+
+def test_the_action_row_is_the_chains_meta_action_not_a_proposal_id():
+    row = {"chain": CHAIN, "plan_meta": {"proposal": "path0_off+0.0_v1.0", "target_speed": 13.2}}
+    assert meta_action(row) == "keep in place"
+    assert meta_action({"chain": "", "plan_meta": {"proposal": "emergency_brake"}}) == "emergency_brake"
+
+
+def test_the_driven_row_says_whose_plan_an_llm_planner_drove():
+    assert driven_text({"driven": "llm", "llm_reason": "ok"}) == "the model's plan"
+    assert driven_text({"driven": "rule", "llm_reason": "ok"}) == "the rule planner's plan (it scored higher)"
+    assert "unparsable" in driven_text({"driven": "rule", "llm_reason": "unparsable: 15 poses"})
+
+
+def _frame(stop_lines=(), ahead=None):
+    from agent.types import Neighbors, Pose, StepFrame
+    return StepFrame(time=1.0, dt=0.1, ego=Pose(0.0, 0.0, 0.0), ego_length=5.0, ego_width=1.8, ego_speed=5.0,
+                     ego_front_prev=(2.0, 0.0), ego_front=(2.5, 0.0), speed_limit=13.9, route_progress=3.0,
+                     neighbors=Neighbors.empty(), stop_lines=stop_lines, sumo_collisions=(), signal_ahead=ahead)
+
+
+def test_the_log_holds_the_next_signal_at_any_distance_once():
+    import io
+
+    from agent.episode_log import JsonlEpisodeLog
+    from agent.types import StopLineCrossingCandidate
+    far = StopLineCrossingCandidate((80.0, -1.6), (80.0, 1.6), "C", 2, "red")
+    near = StopLineCrossingCandidate((10.0, -1.6), (10.0, 1.6), "D", 0, "green")
+    out = io.StringIO()
+    log = JsonlEpisodeLog(out)
+    log.on_step(_frame(ahead=far), [])  # no stop line within the monitors' 15 m: the signal ahead still shows
+    log.on_step(_frame(stop_lines=(far,), ahead=far), [])  # near enough for the monitors: logged once
+    log.on_step(_frame(stop_lines=(near,), ahead=far), [])
+    rows = [json.loads(line) for line in out.getvalue().splitlines()]
+    assert [[s[:3] for s in r["signals"]] for r in rows] == [[["C", 2, "red"]], [["C", 2, "red"]],
+                                                            [["D", 0, "green"], ["C", 2, "red"]]]
+
+
+def test_a_drive_logs_the_signal_ahead_from_its_first_step(tmp_path):
+    """The intersection's north approach starts 340 m before the stop line (the monitors look 15 m ahead)."""
+    from agent.episode import Episode, EpisodeConfig
+    from agent.episode_log import JsonlEpisodeLog
+    from agent.networks import resolve_network, resolve_route
+    from agent.planners.rule import RulePlanner
+    net = resolve_network("intersection")
+    config = EpisodeConfig(net, resolve_route(net, "north_straight"), seed=0, duration=2.0)
+    with open(tmp_path / "log.jsonl", "w") as f:
+        assert Episode(config, RulePlanner(), (JsonlEpisodeLog(f),)).run().status == "completed"
+    rows = [json.loads(line) for line in (tmp_path / "log.jsonl").read_text().splitlines()]
+    assert rows and all([s[0] for s in r["signals"]] == ["C"] for r in rows)
+    assert all(r["ego"][1] - r["signals"][0][4] > 300 for r in rows)  # far up the approach
