@@ -5,7 +5,7 @@ import json
 import math
 import random
 import time as wallclock
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -18,7 +18,7 @@ from agent.monitors import default_monitors, summarize
 from agent.networks import EgoRoute, Network
 from agent.planners.base import Planner
 from agent.scene import EgoTrack, RouteTracker, SceneBuilder, category_of
-from agent.sim import STEP_LENGTH, BackgroundRecord, Simulation, SimulationError
+from agent.sim import STEP_LENGTH, BackgroundRecord, RemoteSumo, Simulation, SimulationEnded, SimulationError
 from agent.types import Event, Neighbors, Plan, Pose, Scene, StepFrame
 
 INSERT_TIMEOUT = 120.0  # s of sim time to wait for SUMO to insert the ego
@@ -46,13 +46,17 @@ class EpisodeConfig:
     expert_speed_factor: float = 1.0  # SUMO's driver of the ego aims at this fraction of the lane limit
     sumo_output: Path | None = None  # where SUMO's log and the scenario's own outputs go (default: nowhere kept)
     verbose: bool = False  # SUMO's console text on the console too
+    ego_vehicle: str | None = None  # a vehicle of the scenario's demand to take over once it departs (its route
+    # becomes the ego's; `route` is then unused)
+    ego_depart: float | None = None  # when that vehicle departs, if known (the wait for it counts from there)
+    remote: RemoteSumo | None = None  # drive inside a SUMO another program runs (TraCI) instead of starting one
 
 
 @dataclass
 class EpisodeResult:
     """Outcome of one episode: metrics (deterministic for a seed), timing (wall clock) and events."""
 
-    status: str  # 'completed', 'route_complete', 'ego_lost', 'error'
+    status: str  # 'completed', 'route_complete', 'ego_lost', 'sumo_ended', 'interrupted', 'error'
     reason: str
     metrics: dict[str, Any]
     timing: dict[str, Any]
@@ -108,32 +112,48 @@ class SceneRecorder:
 class Episode:
     """Runs one episode and tells its observers about every plan and step."""
 
-    def __init__(self, config: EpisodeConfig, planner: Planner, observers: tuple[EpisodeObserver, ...] = ()):
+    def __init__(self, config: EpisodeConfig, planner: Planner, observers: tuple[EpisodeObserver, ...] = (),
+                 should_stop: Callable[[], bool] | None = None):
+        """`should_stop` is asked after every step; True ends the episode as 'interrupted' (with what it measured)."""
         self.config = config
         self.planner = planner
         self.observers = observers
+        self.should_stop = should_stop or (lambda: False)
         self._monitors: list = []
         self._events: list[Event] = []
-        self._latencies: list[float] = []
+        self.latencies: list[float] = []  # s per planner call so far
         self._steps = 0
+        self._net_file = None
         self.background_log: list[tuple[int, list[BackgroundRecord]]] = []
 
     def run(self) -> EpisodeResult:
         cfg = self.config
         start_wall = wallclock.perf_counter()
         try:
-            sim = Simulation(cfg.network.sumocfg, cfg.seed, gui=cfg.gui, demand_vehicles=cfg.replay is None,
-                             output_dir=cfg.sumo_output, verbose=cfg.verbose)
+            sim = Simulation.attach(cfg.remote) if cfg.remote is not None else \
+                Simulation(cfg.network.sumocfg, cfg.seed, gui=cfg.gui, demand_vehicles=cfg.replay is None,
+                           output_dir=cfg.sumo_output, verbose=cfg.verbose)
         except SimulationError as exc:
             return self._result("error", str(exc), {}, [], [], start_wall, 0)
+        self._net_file = sim.net_file
         try:
             return self._drive(sim, start_wall)
+        except SimulationEnded as exc:  # attached: SUMO ended, so did the episode
+            return self._result("sumo_ended", str(exc), self._metrics_so_far(), self._events, self.latencies,
+                                start_wall, self._steps)
         except Exception as exc:  # SUMO, a planner or a bug: this episode ends with what it measured so far
             reason = str(exc) if isinstance(exc, SimulationError) else f"{type(exc).__name__}: {exc}"
-            metrics = summarize(self._monitors) if self._monitors else {}
-            return self._result("error", reason, metrics, self._events, self._latencies, start_wall, self._steps)
+            return self._result("error", reason, self._metrics_so_far(), self._events, self.latencies, start_wall,
+                                self._steps)
         finally:
             sim.close()
+
+    def _metrics_so_far(self) -> dict[str, Any]:
+        metrics = summarize(self._monitors) if self._monitors else {}
+        stats = getattr(self.planner, "stats", None)
+        if self._monitors and stats is not None:
+            metrics["planner_stats"] = stats()
+        return metrics
 
     def _step(self, sim: Simulation, replay_ego: bool = False) -> None:
         """One simulation step, with the background (and during the warm-up the ego) replayed into it or recorded
@@ -151,14 +171,26 @@ class Episode:
     # ------------------------------------------------------------ the loop
     def _drive(self, sim: Simulation, start_wall: float) -> EpisodeResult:
         cfg, planner = self.config, self.planner
-        route = cfg.route or pick_auto_route(sim, cfg.seed)
-        self.route = route
-        sim.add_ego(list(route.edges), route.depart, cfg.expert_speed_factor)
-        while not sim.ego_present():
-            if sim.time > route.depart + INSERT_TIMEOUT:
-                return self._result("error", f"SUMO did not insert the ego within {INSERT_TIMEOUT:.0f} s", {}, [], [],
-                                    start_wall, 0)
+        if cfg.ego_vehicle is not None:
+            deadline = max(sim.time, cfg.ego_depart or 0.0) + INSERT_TIMEOUT
+            missing = f"vehicle '{cfg.ego_vehicle}' did not appear within {INSERT_TIMEOUT:.0f} s"
+            present = lambda: sim.adopt_ego(cfg.ego_vehicle)  # noqa: E731
+        else:
+            route = cfg.route or pick_auto_route(sim, cfg.seed)
+            self.route = route
+            sim.add_ego(list(route.edges), route.depart, cfg.expert_speed_factor)
+            deadline, missing, present = route.depart + INSERT_TIMEOUT, \
+                f"SUMO did not insert the ego within {INSERT_TIMEOUT:.0f} s", sim.ego_present
+        while not present():
+            if sim.time > deadline:
+                return self._result("error", f"{missing} (t={sim.time:.1f}s)", {}, [], [], start_wall, 0)
+            if self.should_stop():
+                return self._result("interrupted", f"stopped at t={sim.time:.1f}s before the ego appeared", {}, [],
+                                    [], start_wall, 0)
             self._step(sim)
+        if cfg.ego_vehicle is not None:
+            route = self.route = EgoRoute(cfg.ego_vehicle, sim.ego_route_ahead(), sim.time,
+                                          "a vehicle of the scenario's demand")
 
         dt = STEP_LENGTH
         track = EgoTrack(dt)
@@ -174,6 +206,9 @@ class Episode:
             self._step(sim, replay_ego=True)
             if not sim.ego_present():
                 return self._result("error", "the ego left the simulation during warm-up", {}, [], [], start_wall, 0)
+            if self.should_stop():
+                return self._result("interrupted", f"stopped at t={sim.time:.1f}s in the warm-up", {}, [], [],
+                                    start_wall, 0)
             reading = sim.read_ego()
             track.append(reading.x, reading.y, reading.yaw, reading.speed)
             tracker.update(reading)
@@ -189,7 +224,7 @@ class Episode:
         follower = TrajectoryFollower()
         progress_start = tracker.progress
         expected_route = tuple(route.edges)
-        events, latencies = self._events, self._latencies
+        events, latencies = self._events, self.latencies
         status, reason = "completed", f"drove {cfg.duration:.0f} s"
         next_plan_time = sim.time
         steps = 0
@@ -236,11 +271,10 @@ class Episode:
             if tracker.remaining() < ROUTE_END_MARGIN:
                 status, reason = "route_complete", f"reached the end of route '{route.name}'"
                 break
-        metrics = summarize(monitors)
-        stats = getattr(planner, "stats", None)
-        if stats is not None:
-            metrics["planner_stats"] = stats()
-        return self._result(status, reason, metrics, events, latencies, start_wall, steps)
+            if self.should_stop():
+                status, reason = "interrupted", f"stopped at t={sim.time:.1f}s"
+                break
+        return self._result(status, reason, self._metrics_so_far(), events, latencies, start_wall, steps)
 
     @staticmethod
     def _keep_route(sim: Simulation, reading, tracker: RouteTracker, expected: tuple[str, ...]) -> tuple[str, ...]:
@@ -270,19 +304,20 @@ class Episode:
             ego_width=reading.width, ego_speed=speed, ego_front_prev=front_prev, ego_front=front,
             speed_limit=tracker.approach_limit, route_progress=tracker.progress - progress_start, neighbors=nb,
             stop_lines=builder.stop_line_candidates(reading, tracker, sim.signal_states),
-            sumo_collisions=sim.collisions_with_ego())
+            sumo_collisions=sim.collisions_with_ego(), signal_ahead=builder.signal_ahead(sim.next_signal()))
 
     def _result(self, status: str, reason: str, metrics: dict, events: list[Event], latencies: list[float],
                 start_wall: float, steps: int) -> EpisodeResult:
         cfg = self.config
         route = getattr(self, "route", cfg.route)
         info = {"network": cfg.network.name, "route": route.name if route else "auto",
+                "net_file": None if self._net_file is None else str(self._net_file),
                 "route_edges": list(route.edges) if route else [], "seed": cfg.seed, "planner": self.planner.name,
                 "status": status, "reason": reason, "steps": steps, "sim_seconds": round(steps * STEP_LENGTH, 2)}
         wall = wallclock.perf_counter() - start_wall
         lat = np.array(latencies) * 1000.0
         timing = {"wall_seconds": round(wall, 3), "steps_per_second": round(steps / wall, 1) if wall > 0 else 0.0,
-                  "planner_calls": len(lat),
+                  "planner_calls": len(lat), "planner_ms": [round(float(v), 2) for v in lat],
                   "planner_ms_median": round(float(np.median(lat)), 3) if len(lat) else None,
                   "planner_ms_p95": round(float(np.percentile(lat, 95)), 3) if len(lat) else None,
                   "planner_ms_max": round(float(lat.max()), 3) if len(lat) else None}

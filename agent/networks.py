@@ -3,11 +3,12 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from xml.etree import ElementTree
 
 from agent.config_files import ConfigError, load_yaml
-from agent.sumocfg import check_xml, config_entries, open_xml, read_config
+from agent.sumocfg import check_xml, config_entries, config_files, net_file_of, open_xml, read_config
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 AUTO_ROUTE = "auto"
@@ -144,3 +145,51 @@ def resolve_route(network: Network, name: str | None) -> EgoRoute | None:
         known = ", ".join(network.routes) or "none; use --route auto"
         raise ConfigError(f"unknown route '{name}' for network '{network.name}' (routes: {known})")
     return network.routes[name]
+
+
+def net_edge_ids(net_file: Path) -> frozenset[str]:
+    """The ids of a network's normal edges (no internal junction edges); read once per file version."""
+    return _edge_ids(net_file.resolve(), net_file.stat().st_mtime_ns)
+
+
+@lru_cache(maxsize=8)
+def _edge_ids(net_file: Path, _mtime_ns: int) -> frozenset[str]:
+    ids = set()
+    with open_xml(net_file) as f:
+        for _, element in ElementTree.iterparse(f, events=("end",)):
+            if element.tag == "edge" and element.get("function") != "internal":
+                ids.add(element.get("id"))
+            element.clear()
+    return frozenset(ids)
+
+
+def check_route_edges(network: Network, route: EgoRoute) -> None:
+    """Every edge of a named route exists in the network (SUMO would only say so once it runs)."""
+    edges = net_edge_ids(net_file_of(network.sumocfg))
+    for edge in route.edges:
+        if edge not in edges:
+            raise ConfigError(f"{network.sumocfg.parent / 'routes.yaml'}: route '{route.name}' names edge '{edge}', "
+                              f"which the network does not have")
+
+
+def demand_depart(network: Network, vehicle_id: str) -> float:
+    """When a vehicle of the scenario's own demand departs (a `flow` makes FLOW.0, FLOW.1, ... from its begin);
+    ConfigError when no route file has it. A depart that is not a time (e.g. 'triggered') counts as 0."""
+    flow_id, _, number = vehicle_id.rpartition(".")
+    for route_file in config_files(network.sumocfg, "route-files"):
+        with open_xml(route_file) as f:
+            for _, element in ElementTree.iterparse(f, events=("end",)):
+                if element.tag in ("vehicle", "trip") and element.get("id") == vehicle_id:
+                    return _seconds(element.get("depart"))
+                if element.tag == "flow" and element.get("id") == flow_id and number.isdigit():
+                    return _seconds(element.get("begin"))
+                element.clear()
+    raise ConfigError(f"vehicle '{vehicle_id}' is not in the demand of {network.sumocfg} "
+                      f"(its route files name no such vehicle, trip or flow)")
+
+
+def _seconds(value: str | None) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return 0.0

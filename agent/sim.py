@@ -1,29 +1,36 @@
-"""The simulator adapter: the only module that talks to SUMO (libsumo in-process, TraCI for the GUI).
+"""The simulator adapter: the only module that talks to SUMO, through one of two backends chosen at start:
+libsumo in-process (TraCI for the GUI) for a simulation this process starts, or a TraCI client of a SUMO that
+another program runs (`Simulation.attach`). Both speak the same API; nothing above this module knows which runs.
 
 Everything leaving this module is in SI units and box-centre poses with math yaw; SUMO's degrees and front-bumper
-positions are converted here, through agent.geometry.
+positions are converted here, through agent.geometry (and agent.sim_types).
 """
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass
+import time as wallclock
 from pathlib import Path
-from xml.etree import ElementTree
 
 import numpy as np
 
 from agent import geometry
 from agent.roadmap import Lane, RoadMap
-from agent.sumocfg import config_files, parse_xml, redirected_outputs
+from agent.sim_replay import BackgroundReplay, replay_free_demand
+from agent.sim_types import (EGO_ID, BackgroundRecord, EgoReading, PersonRecord,  # noqa: F401 (re-exported)
+                             RawNeighbor, RemoteSumo, SimulationEnded, SimulationError, VehicleRecord, box_pose,
+                             signal_state)
+from agent.sumocfg import redirected_outputs
 
 STEP_LENGTH = 0.1  # s
-EGO_ID = "ego"
 INSTANT_LATERAL_SPEED = 1000.0  # m/s: SUMO's lateral speed limit for the ego once the planner drives it
 EGO_TYPE = "ego_type"
 EGO_ROUTE = "ego_route"
 CONTEXT_RADIUS = 60.0  # m around the ego in which neighbours are read every step
+CONNECT_ATTEMPTS = 6  # tries to reach a running SUMO, CONNECT_WAIT apart
+CONNECT_WAIT = 0.5  # s
 
 # Options that keep SUMO from hiding what the monitors measure (see the project's SUMO notes).
 MEASUREMENT_OPTIONS = (
@@ -37,23 +44,6 @@ MEASUREMENT_OPTIONS = (
 QUIET_OPTIONS = ("--no-step-log", "true", "--no-warnings", "true", "--duration-log.disable", "true",
                  "--duration-log.statistics", "false")
 SUMO_LOG = "sumo.log"  # SUMO's messages, in the output folder
-
-
-VEHICLE_DEMAND_TAGS = ("vehicle", "flow", "trip")
-PERSON_DEMAND_TAGS = ("person", "personFlow")
-REPLAY_DROPPED_TAGS = VEHICLE_DEMAND_TAGS + PERSON_DEMAND_TAGS  # what a replay run drops from the demand (types stay)
-REPLAY_ROUTE_PREFIX = "replay_route_"
-# A replayed person is placed with moveToXY(keepRoute=2, matchThreshold=0): no lane is matched, so SUMO puts it
-# exactly at the given position and angle and its pedestrian model leaves it there. Matching a lane instead snaps
-# persons on walking areas about 1 m aside, and libsumo 1.28 crashed in the next step when one was mapped from a
-# crossing onto a walking area. A person placed so stays on the edge it was added on, and the ego's person context
-# subscription finds persons through their edge: a replayed person is re-added whenever its recorded edge changes.
-PERSON_REPLAY_KEEP_ROUTE = 2
-PERSON_REPLAY_MATCH_THRESHOLD = 0.0
-
-
-class SimulationError(RuntimeError):
-    """SUMO refused to start or failed during an episode."""
 
 
 def _backend(gui: bool):
@@ -77,114 +67,47 @@ def _sumo_binary(gui: bool) -> str:
     return str(path)
 
 
-def signal_state(char: str) -> str:
-    """One SUMO link-state character -> 'red', 'yellow', 'green' or 'off'."""
-    if char in "rRu":
-        return "red"
-    if char in "yY":
-        return "yellow"
-    if char in "gGs":
-        return "green"
-    return "off"
+def _connect(remote: RemoteSumo):
+    """A TraCI connection to a running SUMO, registered as client `remote.order`."""
+    import traci
+
+    for attempt in range(CONNECT_ATTEMPTS):
+        try:
+            connection = traci.connect(remote.port, numRetries=0, host=remote.host)
+            break
+        except traci.exceptions.FatalTraCIError:
+            if attempt + 1 == CONNECT_ATTEMPTS:
+                raise SimulationError(f"nothing listens on {remote.host}:{remote.port} (start SUMO with "
+                                      f"--remote-port {remote.port} --num-clients K)") from None
+            wallclock.sleep(CONNECT_WAIT)
+    try:
+        connection.setOrder(remote.order)
+    except Exception as exc:
+        connection.close()
+        raise SimulationError(f"{remote.host}:{remote.port} refused client order {remote.order}: {exc}") from exc
+    return connection
 
 
-@dataclass(frozen=True, slots=True)
-class RawNeighbor:
-    """A road user as read from SUMO, already in SI units and box-centre pose (world frame)."""
-
-    id: str
-    kind: str  # 'vehicle' or 'person'
-    vclass: str
-    x: float
-    y: float
-    yaw: float
-    speed: float
-    accel: float
-    length: float
-    width: float
+def _connection_closed(exc: Exception) -> bool:
+    import traci
+    return isinstance(exc, traci.exceptions.FatalTraCIError)
 
 
-@dataclass(frozen=True, slots=True)
-class EgoReading:
-    """The ego as SUMO sees it after a step (box-centre pose)."""
-
-    x: float
-    y: float
-    yaw: float
-    speed: float  # SUMO's reported speed (clamped for moveToXY vehicles)
-    lane_id: str
-    lane_pos: float
-    road_id: str
-    length: float
-    width: float
-
-
-@dataclass(frozen=True, slots=True)
-class RecordedPose:
-    """One road user at one step, recorded for log replay (box-centre pose as the Scene reads it, SI units)."""
-
-    id: str
-    type_id: str
-    x: float
-    y: float
-    yaw: float
-    speed: float
-    length: float
-
-
-@dataclass(frozen=True, slots=True)
-class VehicleRecord(RecordedPose):
-    """A background vehicle, with the route it was added on."""
-
-    route: tuple[str, ...]
-
-
-@dataclass(frozen=True, slots=True)
-class PersonRecord(RecordedPose):
-    """A person; `length` is its type's (the Scene sizes persons per type), `edge` the edge (sidewalk, crossing or
-    walking area) SUMO had it on, which decides whether the ego's context subscription sees it."""
-
-    edge: str
-
-
-BackgroundRecord = VehicleRecord | PersonRecord
-
-
-def replay_free_demand(sumocfg: str | Path, out_path: Path) -> Path:
-    """Write the scenario's route files minus every vehicle, flow, trip, person and personFlow (vTypes, routes and
-    the rest stay) to out_path: a replay run adds and places the whole recorded background itself."""
-    merged = ElementTree.Element("routes")
-    for path in config_files(Path(sumocfg), "route-files"):
-        for child in parse_xml(path):
-            if child.tag not in REPLAY_DROPPED_TAGS:
-                merged.append(child)
-    ElementTree.ElementTree(merged).write(out_path, encoding="unicode")
-    return out_path
-
-
-def box_pose(front: tuple[float, float], sumo_angle: float, length: float) -> tuple[float, float, float]:
-    """(x, y, yaw) of a box centre from SUMO's front position and angle (vehicles and persons alike)."""
-    yaw = geometry.sumo_angle_to_yaw(sumo_angle)
-    cx, cy = geometry.front_bumper_to_center(front[0], front[1], yaw, length)
-    return float(cx), float(cy), float(yaw)
-
-
-class Simulation:
+class Simulation(BackgroundReplay):
     """One running SUMO simulation (libsumo allows one per process)."""
 
     def __init__(self, sumocfg: str | Path, seed: int, gui: bool = False, extra_args: tuple[str, ...] = (),
                  demand_vehicles: bool = True, output_dir: Path | None = None, verbose: bool = False):
-        """`demand_vehicles` False loads the scenario's demand without its vehicles and persons (for a replayed
-        background). SUMO's console text goes to `output_dir`/sumo.log (nowhere without one), and to the console
-        too with `verbose`; the outputs and logs the configuration sets go into `output_dir` (else a temporary
-        folder), never beside the scenario's files."""
-        self._sim = _backend(gui)
-        self._tc = self._sim.constants
-        self._tmp = tempfile.TemporaryDirectory(prefix="sumo-drive-")
+        """Start SUMO on `sumocfg`. `demand_vehicles` False loads the scenario's demand without its vehicles and
+        persons (for a replayed background). SUMO's console text goes to `output_dir`/sumo.log (nowhere without
+        one), and to the console too with `verbose`; the outputs and logs the configuration sets go into
+        `output_dir` (else a temporary folder), never beside the scenario's files."""
+        backend = _backend(gui)
+        tmp = tempfile.TemporaryDirectory(prefix="sumo-drive-")
         if not demand_vehicles:
-            demand = replay_free_demand(sumocfg, Path(self._tmp.name) / "demand.rou.xml")
+            demand = replay_free_demand(sumocfg, Path(tmp.name) / "demand.rou.xml")
             extra_args = (*extra_args, "--route-files", str(demand))
-        outputs = Path(output_dir) if output_dir is not None else Path(self._tmp.name)
+        outputs = Path(output_dir) if output_dir is not None else Path(tmp.name)
         outputs.mkdir(parents=True, exist_ok=True)
         log = outputs / SUMO_LOG if output_dir is not None else Path(os.devnull)
         args = [_sumo_binary(gui), "-c", str(sumocfg), "--step-length", str(STEP_LENGTH), "--seed", str(int(seed)),
@@ -193,19 +116,39 @@ class Simulation:
         if gui:
             args += ["--start", "--quit-on-end"]
         try:
-            self._sim.start(args)
+            backend.start(args)
         except Exception as exc:  # libsumo raises its own TraCIException / FatalTraCIError
-            self._tmp.cleanup()
+            tmp.cleanup()
             raise SimulationError(f"SUMO could not start {sumocfg}: {exc}") from exc
+        self._setup(backend, backend.constants, tmp, remote=False)
+
+    @classmethod
+    def attach(cls, remote: RemoteSumo) -> "Simulation":
+        """Join a SUMO that another program runs, as one more TraCI client: every step() waits for the other
+        clients' steps; close() disconnects and leaves SUMO running for them."""
+        import traci
+
+        sim = cls.__new__(cls)
+        sim._setup(_connect(remote), traci.constants, None, remote=True)
+        step = float(sim._sim.simulation.getDeltaT())
+        if not math.isclose(step, STEP_LENGTH):
+            sim.close()
+            raise SimulationError(f"{remote.host}:{remote.port} steps {step:g} s; sumo-drive drives at "
+                                  f"{STEP_LENGTH:g} s steps (start SUMO with --step-length {STEP_LENGTH:g})")
+        return sim
+
+    def _setup(self, handle, constants, tmp: tempfile.TemporaryDirectory | None, remote: bool) -> None:
+        BackgroundReplay.__init__(self)
+        self._sim, self._tc, self._tmp, self._remote = handle, constants, tmp, remote
+        self.ego_id = EGO_ID
         self._subscribed = False
         self._type_sizes: dict[str, tuple[float, float]] = {}
-        self._replayed: set[str] = set()
-        self._replayed_persons: dict[str, str] = {}  # id -> the edge it was added on
         self.roadmap = self._read_roadmap()
 
     # ------------------------------------------------------------ lifecycle
     def close(self) -> None:
-        """Close SUMO even when the ego is gone or the simulation failed (the next one in this process needs it)."""
+        """Close SUMO (detach from it, when attached) even when the ego is gone or the simulation failed (the next
+        one in this process needs it)."""
         if self._subscribed:
             try:
                 self.unsubscribe_ego()
@@ -214,8 +157,9 @@ class Simulation:
         try:
             self._sim.close()
         except Exception:
-            pass  # closing a simulation that already failed must not raise
-        self._tmp.cleanup()
+            pass  # closing a simulation that already failed (or that SUMO ended) must not raise
+        if self._tmp is not None:
+            self._tmp.cleanup()
 
     def __enter__(self) -> "Simulation":
         return self
@@ -224,14 +168,26 @@ class Simulation:
         self.close()
 
     def step(self) -> None:
+        """One step; attached, it returns when every client has stepped. SimulationEnded when SUMO has ended."""
         try:
             self._sim.simulationStep()
         except Exception as exc:
+            if self._remote and _connection_closed(exc):
+                raise SimulationEnded("SUMO ended the simulation (or closed the connection)") from exc
             raise SimulationError(f"simulation step failed at t={self.time:.1f}s: {exc}") from exc
 
     @property
     def time(self) -> float:
         return float(self._sim.simulation.getTime())
+
+    @property
+    def net_file(self) -> Path | None:
+        """The network file SUMO runs on (as SUMO names it), None when it does not say."""
+        try:
+            value = self._sim.simulation.getOption("net-file")
+        except Exception:
+            return None
+        return Path(value.split(",")[0]) if value else None
 
     # ------------------------------------------------------------ static network
     def _read_roadmap(self) -> RoadMap:
@@ -279,6 +235,7 @@ class Simulation:
         """Queue the ego on a route; SUMO drives it (the expert, aiming at `speed_factor` x the lane limit) until
         take_over()."""
         sim = self._sim
+        self.ego_id = EGO_ID
         try:
             sim.route.add(EGO_ROUTE, edges)
             sim.vehicletype.copy("DEFAULT_VEHTYPE", EGO_TYPE)
@@ -286,51 +243,64 @@ class Simulation:
             if speed_factor != 1.0:
                 sim.vehicletype.setSpeedFactor(EGO_TYPE, speed_factor)
             sim.vehicletype.setColor(EGO_TYPE, (255, 40, 40, 255))
-            sim.vehicle.add(EGO_ID, EGO_ROUTE, typeID=EGO_TYPE, depart=f"{depart:.1f}", departLane="best",
+            sim.vehicle.add(self.ego_id, EGO_ROUTE, typeID=EGO_TYPE, depart=f"{depart:.1f}", departLane="best",
                             departSpeed="max")
         except Exception as exc:
             raise SimulationError(f"could not add the ego on route {edges}: {exc}") from exc
 
     def ego_present(self) -> bool:
-        return EGO_ID in self._sim.vehicle.getIDList()
+        return self.ego_id in self._sim.vehicle.getIDList()
+
+    def adopt_ego(self, vehicle_id: str) -> bool:
+        """Make a vehicle of the scenario's own demand the ego once it is in the network (SUMO keeps driving it
+        until take_over()); False while it has not departed."""
+        if vehicle_id not in self._sim.vehicle.getIDList():
+            return False
+        self.ego_id = vehicle_id
+        return True
+
+    def ego_route_ahead(self) -> tuple[str, ...]:
+        """The ego's route from the edge it is on (or will enter) to its end."""
+        index = max(int(self._sim.vehicle.getRouteIndex(self.ego_id)), 0)
+        return tuple(self._sim.vehicle.getRoute(self.ego_id))[index:]
 
     def take_over(self) -> None:
         """Hand the ego from SUMO's driver to the planner: no SUMO speed or lane-change logic, true speeds shown."""
         v = self._sim.vehicle
-        v.setSpeedMode(EGO_ID, 0)
-        v.setLaneChangeMode(EGO_ID, 0)
-        v.setSpeedFactor(EGO_ID, 2.0)
-        v.setMaxSpeed(EGO_ID, 70.0)
+        v.setSpeedMode(self.ego_id, 0)
+        v.setLaneChangeMode(self.ego_id, 0)
+        v.setSpeedFactor(self.ego_id, 2.0)
+        v.setMaxSpeed(self.ego_id, 70.0)
         # A lane change SUMO's driver has begun ends at once: when moveToXY later carries the ego across a lane
         # line while SUMO's 3 s manoeuvre still runs, libsumo 1.28 segfaults.
-        v.setMaxSpeedLat(EGO_ID, INSTANT_LATERAL_SPEED)
+        v.setMaxSpeedLat(self.ego_id, INSTANT_LATERAL_SPEED)
 
     def move_ego(self, x: float, y: float, yaw: float, length: float) -> None:
         """Place the ego's box centre at (x, y) with heading yaw for the next step (moveToXY, keepRoute=2)."""
         fx, fy = geometry.center_to_front_bumper(x, y, yaw, length)
-        self._sim.vehicle.moveToXY(EGO_ID, "", -1, fx, fy, geometry.yaw_to_sumo_angle(yaw), 2)
+        self._sim.vehicle.moveToXY(self.ego_id, "", -1, fx, fy, geometry.yaw_to_sumo_angle(yaw), 2)
 
     def read_ego(self) -> EgoReading:
-        v = self._sim.vehicle
-        length = float(v.getLength(EGO_ID))
-        cx, cy, yaw = box_pose(v.getPosition(EGO_ID), v.getAngle(EGO_ID), length)
-        return EgoReading(x=cx, y=cy, yaw=yaw, speed=float(v.getSpeed(EGO_ID)), lane_id=v.getLaneID(EGO_ID),
-                          lane_pos=float(v.getLanePosition(EGO_ID)), road_id=v.getRoadID(EGO_ID), length=length,
-                          width=float(v.getWidth(EGO_ID)))
+        v, ego = self._sim.vehicle, self.ego_id
+        length = float(v.getLength(ego))
+        cx, cy, yaw = box_pose(v.getPosition(ego), v.getAngle(ego), length)
+        return EgoReading(x=cx, y=cy, yaw=yaw, speed=float(v.getSpeed(ego)), lane_id=v.getLaneID(ego),
+                          lane_pos=float(v.getLanePosition(ego)), road_id=v.getRoadID(ego), length=length,
+                          width=float(v.getWidth(ego)))
 
     def ego_route(self) -> tuple[str, ...]:
-        return tuple(self._sim.vehicle.getRoute(EGO_ID))
+        return tuple(self._sim.vehicle.getRoute(self.ego_id))
 
     def set_ego_route(self, edges: list[str]) -> None:
         """Keep SUMO's route equal to the planner's so getNextTLS keeps seeing the route's signals."""
         try:
-            self._sim.vehicle.setRoute(EGO_ID, edges)
+            self._sim.vehicle.setRoute(self.ego_id, edges)
         except Exception:
             pass  # SUMO refuses while the ego is mapped onto a foe lane inside a junction; retried next step
 
     def next_signal(self) -> tuple[str, int, float, str] | None:
         """(tls id, link index, distance from the front bumper to the stop line, state) of the next signal."""
-        tls = self._sim.vehicle.getNextTLS(EGO_ID)
+        tls = self._sim.vehicle.getNextTLS(self.ego_id)
         if not tls:
             return None
         tls_id, index, dist, char = tls[0]
@@ -350,15 +320,15 @@ class Simulation:
         v_vars = [tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_ACCELERATION, tc.VAR_LENGTH, tc.VAR_WIDTH,
                   tc.VAR_VEHICLECLASS]
         p_vars = [tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED]  # person size comes per type (see _person_size)
-        self._sim.vehicle.subscribeContext(EGO_ID, tc.CMD_GET_VEHICLE_VARIABLE, radius, v_vars)
-        self._sim.vehicle.subscribeContext(EGO_ID, tc.CMD_GET_PERSON_VARIABLE, radius, p_vars)
+        self._sim.vehicle.subscribeContext(self.ego_id, tc.CMD_GET_VEHICLE_VARIABLE, radius, v_vars)
+        self._sim.vehicle.subscribeContext(self.ego_id, tc.CMD_GET_PERSON_VARIABLE, radius, p_vars)
         self._subscribed = True
 
     def unsubscribe_ego(self) -> None:
         tc = self._tc
         for domain in (tc.CMD_GET_VEHICLE_VARIABLE, tc.CMD_GET_PERSON_VARIABLE):
             try:
-                self._sim.vehicle.unsubscribeContext(EGO_ID, domain, CONTEXT_RADIUS)
+                self._sim.vehicle.unsubscribeContext(self.ego_id, domain, CONTEXT_RADIUS)
             except Exception:
                 pass
         self._subscribed = False
@@ -366,11 +336,11 @@ class Simulation:
     def read_neighbors(self) -> list[RawNeighbor]:
         """Vehicles and persons within the context radius (box-centre poses), sorted by id for determinism."""
         tc = self._tc
-        results = self._sim.vehicle.getContextSubscriptionResults(EGO_ID) or {}
+        results = self._sim.vehicle.getContextSubscriptionResults(self.ego_id) or {}
         out = []
         for obj_id in sorted(results):
             r = results[obj_id]
-            if obj_id == EGO_ID or tc.VAR_POSITION not in r:
+            if obj_id == self.ego_id or tc.VAR_POSITION not in r:
                 continue  # libsumo also files stray type entries in the person context results
             is_vehicle = tc.VAR_VEHICLECLASS in r
             length, width = (float(r[tc.VAR_LENGTH]), float(r[tc.VAR_WIDTH])) if is_vehicle else \
@@ -393,108 +363,12 @@ class Simulation:
     def collisions_with_ego(self) -> tuple[tuple[str, str], ...]:
         """(collider, victim) pairs involving the ego that SUMO reported in the last step."""
         pairs = {(c.collider, c.victim) for c in self._sim.simulation.getCollisions()
-                 if EGO_ID in (c.collider, c.victim)}
+                 if self.ego_id in (c.collider, c.victim)}
         return tuple(sorted(pairs))
 
     def teleported_or_removed(self) -> bool:
         """Whether SUMO teleported the ego or removed it (arrived, vaporised) in the last step."""
-        return (EGO_ID in self._sim.simulation.getStartingTeleportIDList()
-                or EGO_ID in self._sim.simulation.getArrivedIDList())
+        return (self.ego_id in self._sim.simulation.getStartingTeleportIDList()
+                or self.ego_id in self._sim.simulation.getArrivedIDList())
 
 
-    # ------------------------------------------------------------ log replay (non-reactive background)
-    def record_vehicles(self) -> list[VehicleRecord]:
-        """Every vehicle now, the ego included (box-centre poses), sorted by id, for a later replay."""
-        v = self._sim.vehicle
-        out = []
-        for vid in sorted(v.getIDList()):
-            length = float(v.getLength(vid))
-            cx, cy, yaw = box_pose(v.getPosition(vid), v.getAngle(vid), length)
-            out.append(VehicleRecord(vid, v.getTypeID(vid), cx, cy, yaw, float(v.getSpeed(vid)), length,
-                                     tuple(v.getRoute(vid))))
-        return out
-
-    def replay_vehicles(self, records: list[VehicleRecord]) -> None:
-        """Place the background for the next step exactly as recorded: new ids are added (speed mode 0, no lane
-        changes), every recorded vehicle gets one moveToXY(keepRoute=2), vehicles no longer recorded are removed.
-        The ego's record is left to `replay_ego`."""
-        v = self._sim.vehicle
-        records = [r for r in records if r.id != EGO_ID]
-        wanted = {r.id for r in records}
-        for vid in sorted(self._replayed - wanted):
-            try:
-                v.remove(vid)
-            except Exception:
-                pass  # already gone (SUMO may remove a vehicle placed past its route's end)
-        self._replayed &= wanted
-        for r in records:
-            try:
-                if r.id not in self._replayed:
-                    route_id = REPLAY_ROUTE_PREFIX + r.id
-                    self._sim.route.add(route_id, list(r.route))
-                    v.add(r.id, route_id, typeID=r.type_id, depart="now", departLane="best")
-                    v.setSpeedMode(r.id, 0)
-                    v.setLaneChangeMode(r.id, 0)
-                    self._replayed.add(r.id)
-                fx, fy = geometry.center_to_front_bumper(r.x, r.y, r.yaw, r.length)
-                v.moveToXY(r.id, "", -1, fx, fy, geometry.yaw_to_sumo_angle(r.yaw), 2)
-            except Exception as exc:
-                raise SimulationError(f"could not replay vehicle '{r.id}' at t={self.time:.1f}s: {exc}") from exc
-
-    def record_background(self) -> list[BackgroundRecord]:
-        """Every vehicle (the ego included) and every person now, for a later replay."""
-        return [*self.record_vehicles(), *self.record_persons()]
-
-    def record_persons(self) -> list[PersonRecord]:
-        """Every person now (box-centre poses from SUMO's front position and the type's length), sorted by id."""
-        p = self._sim.person
-        out = []
-        for pid in sorted(p.getIDList()):
-            length = self._person_size(pid)[0]
-            cx, cy, yaw = box_pose(p.getPosition(pid), p.getAngle(pid), length)
-            out.append(PersonRecord(pid, p.getTypeID(pid), cx, cy, yaw, float(p.getSpeed(pid)), length,
-                                    p.getRoadID(pid)))
-        return out
-
-    def replay_background(self, records: list[BackgroundRecord]) -> None:
-        """Place the recorded vehicles and persons for the next step (see replay_vehicles, replay_persons)."""
-        self.replay_vehicles([r for r in records if isinstance(r, VehicleRecord)])
-        self.replay_persons([r for r in records if isinstance(r, PersonRecord)])
-
-    def replay_persons(self, records: list[PersonRecord]) -> None:
-        """Place every recorded person for the next step exactly as recorded (moveToXY off the lanes, so SUMO's
-        pedestrian model never moves it and it cannot react to the ego); new ids are added with a walking stage on
-        their recorded edge (and re-added when it changes), persons no longer recorded are removed."""
-        p = self._sim.person
-        wanted = {r.id: r.edge for r in records}
-        for pid in sorted(pid for pid, edge in self._replayed_persons.items() if wanted.get(pid) != edge):
-            try:
-                p.remove(pid)
-            except Exception:
-                pass  # already gone
-            del self._replayed_persons[pid]
-        for r in records:
-            try:
-                if r.id not in self._replayed_persons:
-                    p.add(r.id, r.edge, 0.0, depart=-3, typeID=r.type_id)  # -3: depart now
-                    p.appendWalkingStage(r.id, self._walk_from(r.edge), -1)
-                    self._replayed_persons[r.id] = r.edge
-                fx, fy = geometry.center_to_front_bumper(r.x, r.y, r.yaw, r.length)
-                p.moveToXY(r.id, "", fx, fy, geometry.yaw_to_sumo_angle(r.yaw), PERSON_REPLAY_KEEP_ROUTE,
-                           PERSON_REPLAY_MATCH_THRESHOLD)
-            except Exception as exc:
-                raise SimulationError(f"could not replay person '{r.id}' at t={self.time:.1f}s: {exc}") from exc
-
-    def _walk_from(self, edge: str) -> list[str]:
-        """A walk that starts on `edge`: an internal one (crossing, walking area) gets the edge after it too
-        (a walk of a walking area alone crashed libsumo 1.28)."""
-        if not edge.startswith(":"):
-            return [edge]
-        links = self._sim.lane.getLinks(f"{edge}_0")
-        return [edge, self._sim.lane.getEdgeID(links[0][0])] if links else [edge]
-
-    def replay_ego(self, records: list[BackgroundRecord]) -> None:
-        """Place the ego where the records have it for the next step (when they have it and it is in the network)."""
-        for r in records:
-            if r.id == EGO_ID and isinstance(r, VehicleRecord) and self.ego_present():
-                self.move_ego(r.x, r.y, r.yaw, r.length)

@@ -5,10 +5,11 @@ import sys
 
 from agent.config_files import ConfigError
 from sumo_drive.commands import eval as eval_cmd
+from sumo_drive.commands import attach
 from sumo_drive.commands import dataset, init_model, nets, render, run, train
 from sumo_drive.commands.common import EXIT_USAGE, Parser
 
-COMMANDS = {"run": run, "nets": nets, "render": render, "eval": eval_cmd, "dataset": dataset,
+COMMANDS = {"run": run, "attach": attach, "nets": nets, "render": render, "eval": eval_cmd, "dataset": dataset,
             "init-model": init_model, "train": train}
 
 
@@ -25,7 +26,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
-        args = parser.parse_args(["run", *(argv or [])])
+        parser.print_help()
+        return 0
     try:
         return COMMANDS[args.command].main(args)
     except ConfigError as exc:

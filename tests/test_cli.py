@@ -7,6 +7,7 @@ BAD_INPUT = [
     (["run", "--planner", "teleporter"], "unknown planner 'teleporter'"),
     (["run", "--seed", "abc"], "--seed 'abc'"),
     (["run", "--seed", "-3"], "--seed '-3'"),
+    (["run", "--seed", "5-2"], "--seed '5-2': the range 5-2 runs backwards"),
     (["run", "--duration", "-5"], "--duration must be a positive finite number"),
     (["run", "--duration", "nan"], "--duration must be a positive finite number"),
     (["run", "--replan-period", "soon"], "--replan-period 'soon' is not a number"),
@@ -21,6 +22,7 @@ def test_bad_input_is_one_line_and_exit_2(cli, args, message):
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], result.stderr
+    assert lines[0].startswith("sumo-drive: error: ") and "argument " not in lines[0]  # one format, the option once
     assert "Traceback" not in result.stderr
 
 
@@ -66,3 +68,39 @@ def test_a_network_file_that_is_not_a_network_is_refused_before_sumo_starts(cli,
     (tmp_path / "broken.net.xml").write_text("<routes/>\n")
     result = cli("run", "--net", str(cfg), "--route", "auto")
     assert result.returncode == 2 and "not a SUMO network" in result.stderr
+
+
+def test_sumo_drive_alone_prints_help_and_drives_nothing(cli):
+    result = cli()
+    assert result.returncode == 0 and result.stdout.startswith("usage: sumo-drive")
+    for command in ("run", "attach", "nets", "render", "eval"):
+        assert command in result.stdout
+    assert "driving" not in result.stderr
+
+
+def _subparsers():
+    import argparse
+
+    from sumo_drive.cli import build_parser
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return sub.choices
+
+
+def test_every_help_shows_every_default_and_choice():
+    import argparse
+
+    from sumo_drive.commands.common import HelpFormatter
+    for name, parser in _subparsers().items():
+        text = parser.format_help()
+        for action in parser._actions:
+            if action.option_strings and action.default not in (None, False, argparse.SUPPRESS):
+                assert "default" in HelpFormatter(name)._get_help_string(action) % vars(action), (name, action.dest)
+            for choice in action.choices or ():
+                assert str(choice) in text, (name, action.dest, choice)
+
+
+def test_run_help_names_every_planner():
+    from agent.planners import PLANNER_NAMES
+    text = " ".join(_subparsers()["run"].format_help().split())
+    assert all(name in text for name in PLANNER_NAMES) and "(default: rule)" in text and "(default: 60.0)" in text

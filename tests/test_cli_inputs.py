@@ -13,7 +13,7 @@ import pytest
 
 from tests.conftest import REPO
 
-ERROR_LINE = re.compile(r"^sumo-drive(?: [a-z-]+)?: error: ")
+ERROR_LINE = re.compile(r"^sumo-drive: error: ")
 SAMPLES = REPO / "tests" / "fixtures" / "compact_samples.jsonl"
 
 
@@ -55,8 +55,8 @@ def tmp(tmp_path_factory, tiny_compact_model) -> Path:
 CASES = {
     # dataset
     "dataset unknown net in a list": (["dataset", "--nets", "intersection,atlantis"], "unknown network 'atlantis'"),
-    "dataset empty seed range": (["dataset", "--seeds", "5-2"], "--seed '5-2'"),
-    "dataset seed list with a hole": (["dataset", "--seeds", "1,,2"], "--seed '1,,2'"),
+    "dataset empty seed range": (["dataset", "--seeds", "5-2"], "--seeds '5-2': the range 5-2 runs backwards"),
+    "dataset seed list with a hole": (["dataset", "--seeds", "1,,2"], "--seeds '1,,2'"),
     "dataset missing prompts": (["dataset", "--prompts", "{tmp}/absent.yaml"], "absent.yaml: file not found"),
     "dataset malformed prompts": (["dataset", "--prompts", "{tmp}/prompts_bad_yaml.yaml"],
                                   "prompts_bad_yaml.yaml:2: invalid YAML"),

@@ -132,7 +132,7 @@ def test_dataset_bad_input_is_one_line_exit_2(tmp_path):
     blocker.write_text("")
     bad_yaml = tmp_path / "p.yaml"
     bad_yaml.write_text("rules: [1\n")
-    cases = [(("--nets", "nowhere"), "unknown network 'nowhere'"), (("--seeds", "3-x"), "--seed '3-x'"),
+    cases = [(("--nets", "nowhere"), "unknown network 'nowhere'"), (("--seeds", "3-x"), "--seeds '3-x'"),
              (("--out", str(blocker / "sub")), "cannot write there"), (("--prompts", str(bad_yaml)), "p.yaml:2"),
              (("--steps", "1,7"), "chain steps are 1, 2, 3 and 4"),
              (("--keep-tags", "vru_ahead,bikes"), "unknown tag 'bikes'")]

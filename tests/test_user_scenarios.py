@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gzip
 import json
+import shutil
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -107,3 +108,51 @@ def test_the_shared_real_scenario_drives_60_s_with_an_auto_route(tmp_path):
     assert metrics["at_fault_collisions"] == 0
     assert "Loading" not in result.stdout and "Statistics" not in result.stdout
     assert _files(scenario) == before  # its own log (simulation.log.txt) went to out/sumo/ instead
+
+
+def test_the_shared_real_scenario_drives_60_s_with_one_of_its_own_vehicles(tmp_path):
+    scenario = copy_scenario("TAVF-Hamburg", tmp_path)
+    out = tmp_path / "out"
+    result = run_cli("run", "--net", str(scenario / "run_simulation.sumocfg"), "--ego", "PKW9", "--duration", "60",
+                     "--out", str(out), "--quiet")
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "completed", metrics["reason"]
+    assert metrics["route"] == "PKW9" and metrics["route_edges"][0] == "-gneE114"  # its own route, from its start
+    assert metrics["sim_seconds"] == 60.0 and metrics["route_progress"] > 300
+    assert metrics["at_fault_collisions"] == 0
+
+
+def test_ego_takes_over_a_flow_vehicle_of_the_demand(tmp_path):
+    cfg = _user_scenario(tmp_path / "scenario")
+    out = tmp_path / "out"
+    result = run_cli("run", "--net", str(cfg), "--ego", "n_straight.2", "--duration", "5", "--out", str(out),
+                     "--quiet")
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["route"] == "n_straight.2" and metrics["route_edges"][-1] == "s_exit"
+    assert metrics["status"] == "completed" and metrics["route_progress"] > 10
+
+
+@pytest.mark.parametrize("args,message", [
+    (("--ego", "nobody"), "vehicle 'nobody' is not in the demand of"),
+    (("--ego", "n_straight.x"), "vehicle 'n_straight.x' is not in the demand of"),
+    (("--ego", "n_straight.2", "--route", "auto"), "--ego and --route both name the ego's route"),
+])
+def test_bad_ego_is_one_line_before_sumo_starts(tmp_path, args, message):
+    cfg = _user_scenario(tmp_path / "scenario")
+    result = run_cli("run", "--net", str(cfg), *args)
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1 and lines[0].startswith(f"sumo-drive: error: {message}")
+
+
+def test_a_routes_yaml_edge_the_network_lacks_is_refused_before_sumo_starts(tmp_path):
+    nets = tmp_path / "nets"
+    shutil.copytree(REPO / "sumo_nets" / "intersection", nets / "intersection")
+    (nets / "intersection" / "routes.yaml").write_text(
+        "routes:\n  typo: {edges: [n_approach, n_inn, s_out, s_exit], depart: 120}\n")
+    result = run_cli("run", "--net", "intersection", "--route", "typo", env={"SUMO_DRIVE_NETS": str(nets)})
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f"sumo-drive: error: {nets / 'intersection' / 'routes.yaml'}: route 'typo' names edge 'n_inn', which the "
+        "network does not have"]

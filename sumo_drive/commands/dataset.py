@@ -89,7 +89,7 @@ def main(args) -> int:
     from agent.llm.model import trained_prompts
     from eval.dataset import DatasetJob, SampleOptions, build
 
-    seeds = tuple(parse_seeds(args.seeds))
+    seeds = tuple(parse_seeds(args.seeds, "--seeds"))
     networks = _networks(args.nets)
     prompts = args.prompts
     if prompts is None:

@@ -105,7 +105,7 @@ def main(args) -> int:
         raise ConfigError("--backend ray needs Ray: pip install 'sumo-drive[ray]'")
     if args.build_suites:
         from eval.suite_builder import build_suites
-        seeds = parse_seeds(args.seeds)
+        seeds = parse_seeds(args.seeds, "--seeds")
         out = _writable(args.out)
         with _Bar(args.quiet) as bar:
             suites = build_suites(out, seeds, args.workers, args.timeout, with_hard=not args.no_hard, progress=bar)

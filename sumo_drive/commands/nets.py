@@ -9,8 +9,9 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
-    from rich.console import Console
     from rich.table import Table
+
+    from sumo_drive.summary import output_console
 
     table = Table(title="bundled networks")
     for col in ("network", "route", "edges", "depart (s)", "description"):
@@ -19,5 +20,5 @@ def main(args) -> int:
         for i, (rname, route) in enumerate(net.routes.items()):
             table.add_row(name if i == 0 else "", rname, str(len(route.edges)), f"{route.depart:g}",
                           route.description or (net.description if i == 0 else ""))
-    Console().print(table)
+    output_console().print(table)
     return 0
