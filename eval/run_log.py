@@ -1,8 +1,8 @@
 """A finished episode on disk (`sumo-drive run --out DIR`): its log rows, metrics, network and the expert's log.
 
 `load_run(run_dir, scenario)` picks the episode (a run of several episodes holds one sub-folder each), reads
-`log.jsonl` and `metrics.json` and finds the network file (the one the run logged, else its network's); `find_expert` looks for the expert's log of the same
-network, route and seed next to it. Problems raise ConfigError with one line naming the file.
+`log.jsonl` and `metrics.json` and finds the network file (the one the run logged, else its network's);
+`find_expert` looks for the expert's log of the same network, route and seed next to it. Problems raise ConfigError with one line naming the file.
 """
 from __future__ import annotations
 

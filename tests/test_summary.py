@@ -78,7 +78,8 @@ def test_summary_csv_and_json_hold_every_figure(tmp_path):
     assert records[3]["status"] == "error" and "could not start" in records[3]["reason"]
     with open(tmp_path / "summary.csv") as f:
         rows = list(csv.DictReader(f))
-    assert rows[0]["yellow_lights"] == "1" and rows[0]["plan_ms_p95"] == "13721.4" and rows[0]["progress_vs_expert"] == ""
+    assert rows[0]["yellow_lights"] == "1" and rows[0]["plan_ms_p95"] == "13721.4"
+    assert rows[0]["progress_vs_expert"] == ""
 
 
 def test_the_progress_bar_follows_an_episode_on_a_terminal_only(monkeypatch):
