@@ -104,3 +104,13 @@ def test_run_help_names_every_planner():
     from agent.planners import PLANNER_NAMES
     text = " ".join(_subparsers()["run"].format_help().split())
     assert all(name in text for name in PLANNER_NAMES) and "(default: rule)" in text and "(default: 60.0)" in text
+
+
+def test_nets_piped_keeps_each_route_on_one_whole_line(cli):
+    from agent.networks import bundled_networks
+    result = cli("nets")
+    rows = [line for line in result.stdout.splitlines() if line.startswith("│")]
+    routes = [(name, route) for name, net in bundled_networks().items() for route in net.routes.values()]
+    assert len(rows) == len(routes)  # not one wrapped line
+    for row, (_, route) in zip(rows, routes):
+        assert f" {route.name} " in row and route.description in row
