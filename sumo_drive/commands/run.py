@@ -27,11 +27,10 @@ def add_drive_arguments(parser) -> None:
                         help="seconds between plans")
     parser.add_argument("--out", type=Path, default=None,
                         help="write log.jsonl, metrics.json, timing.json (one sub-folder per episode when several), "
-                             "summary.csv and summary.json here; SUMO's own log and outputs go to its sumo/")
+                             "summary.csv and summary.json here; with run, SUMO's own log and outputs go to its "
+                             "sumo/")
     parser.add_argument("--wide", action="store_true", help="print every figure of the summary, not the key ones")
     parser.add_argument("--quiet", action="store_true", help="print only the summary table (no progress bar)")
-    parser.add_argument("--verbose", action="store_true",
-                        help="show SUMO's own console text (otherwise it goes to OUT/sumo/sumo.log, or nowhere)")
 
 
 def add_parser(sub) -> None:
@@ -51,6 +50,8 @@ def add_parser(sub) -> None:
                      help="also drive the SUMO expert on each seed and report progress relative to it")
     run.add_argument("--render", type=Path, default=None,
                      help="draw each episode into FILE.gif or FILE.mp4 while it drives (off by default)")
+    run.add_argument("--verbose", action="store_true",
+                     help="show SUMO's own console text (otherwise it goes to OUT/sumo/sumo.log, or nowhere)")
 
 
 def _episodes(args) -> list[tuple]:
@@ -121,7 +122,7 @@ def drive(configs: list, planner, args) -> tuple[list, bool]:
                 out_dir = args.out if single else args.out / episode_tag(config)
                 out_dir.mkdir(parents=True, exist_ok=True)
                 config = replace(config, sumo_output=out_dir / "sumo")
-            config = replace(config, verbose=args.verbose)
+            config = replace(config, verbose=getattr(args, "verbose", False))
             result = _drive_one(config, planner, args, out_dir, single, progress, interrupted)
             expert = None
             if getattr(args, "vs_expert", False) and result.status != "interrupted":
