@@ -26,6 +26,7 @@ import numpy as np
 FIXTURE = Path(__file__).resolve().parent / "fixtures" / "rule_planner_golden.json.gz"
 DRIVE_SECONDS = 20.0
 FLOAT_TOLERANCE = 1e-12
+MACHINE_KEYS = ("net_file",)  # metrics that name a path on this machine, not behaviour
 # (network, route, seed, planner, seconds)
 EPISODES = (
     ("intersection", "north_left", 0, "rule", 15.0),
@@ -119,7 +120,9 @@ class CandidatePlanner:
 
 
 def episode_record(result) -> dict:
-    return {"status": result.status, "reason": result.reason, "metrics": plain(result.metrics),
+    """An episode's outcome without what depends on where it ran (the network file's path)."""
+    metrics = {k: v for k, v in result.metrics.items() if k not in MACHINE_KEYS}
+    return {"status": result.status, "reason": result.reason, "metrics": plain(metrics),
             "events": [plain({"time": e.time, "kind": e.kind, "details": e.details}) for e in result.events]}
 
 
