@@ -71,7 +71,7 @@ def load_run(run_dir: Path, scenario: str | None = None, net: str | None = None)
                               f"({', '.join(p.name for p in found[:5])}{', ...' if len(found) > 5 else ''})")
         path = found[0]
     rows = read_rows(path / "log.jsonl")
-    metrics = _read_json(path / "metrics.json")
+    metrics = read_json(path / "metrics.json")
     spec = net or metrics.get("network")
     if not spec:
         raise ConfigError(f"{path / 'metrics.json'}: names no network; give one with --net")
@@ -97,7 +97,8 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
-def _read_json(path: Path) -> dict[str, Any]:
+def read_json(path: Path) -> dict[str, Any]:
+    """A JSON object file ({} when missing or not an object); malformed JSON is a ConfigError naming the file."""
     if not path.is_file():
         return {}
     try:
@@ -120,7 +121,7 @@ def find_expert(run: EpisodeRun, search: Path | None = None) -> tuple[Path, list
         root = run.run_dir.parent
         candidates = sorted({p.parent for pattern in ("*/log.jsonl", "*/*/log.jsonl") for p in root.glob(pattern)})
     for folder in candidates:
-        other = _read_json(folder / "metrics.json")
+        other = read_json(folder / "metrics.json")
         if other.get("planner") == "expert" and (other.get("network"), other.get("route"), other.get("seed")) == key:
             return folder, read_rows(folder / "log.jsonl")
     if search is not None:

@@ -1,0 +1,159 @@
+"""Writes the board: the static pages (static/) and the data they draw, as JavaScript files so that the site also
+opens from disk (a page loaded from file:// may not fetch JSON, but it may load scripts).
+
+    SITE/index.html, scenarios.html, scenario.html, compare.html, assets/...
+    SITE/data/index.js              every run's tables and failure counts, one summary row per episode
+    SITE/data/maps/NETWORK.js       one map per network
+    SITE/data/experts/ID.js         one track per expert (reference) log, shared by the episodes compared with it
+    SITE/data/episodes/ID.js        one replay per episode, with its metrics, timing and scores
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from agent.config_files import ConfigError
+from eval import render
+from eval.board.map_data import encode_map, map_key
+from eval.board.overview import CHECKS, event_counts, failed_checks, failure_counts, run_tables, score
+from eval.board.replay_data import CATEGORIES, STATES, encode_episode, encode_track, thumbnail_path
+from eval.board.runs import Entry, Run, network_file, read_runs
+from eval.run_log import read_json, read_rows
+
+STATIC = Path(__file__).resolve().parent / "static"
+INDEX = Path("data") / "index.js"
+# the look of eval/render.py's frames, so that the browser draws what `sumo-drive render` draws
+STYLE = {"ego": render.EGO_COLOR, "plan": render.PLAN_COLOR, "expert": render.EXPERT_COLOR,
+         "categories": render.CATEGORY_COLORS, "categories_order": CATEGORIES, "signals": render.SIGNAL_COLORS,
+         "states": STATES, "ground": render.GROUND, "road": render.ROAD, "sidewalk": render.SIDEWALK,
+         "bike": render.BIKE, "marking": render.MARKING, "alert": render.ALERT, "warn": render.WARN,
+         "ink": render.INK, "muted": render.MUTED, "alert_kinds": sorted(render.ALERT_KINDS),
+         "ego_size": [render.EGO_LENGTH, render.EGO_WIDTH], "view": render.VIEW, "look_ahead": render.LOOK_AHEAD,
+         "ped_radius": render.PEDESTRIAN_RADIUS, "expert_horizon": render.PLAN_HORIZON}
+
+
+@dataclass(frozen=True)
+class SiteSummary:
+    """What a build wrote."""
+
+    path: Path
+    runs: int
+    episodes: int
+    replays: int
+    bytes: int
+    seconds: float
+
+
+def write_data(path: Path, kind: str, key: str, data: Any) -> int:
+    """data/KIND/KEY.js: a script handing `data` to the page's Board.put; returns the bytes written."""
+    text = f"Board.put({json.dumps(kind)},{json.dumps(key)},{json.dumps(data, separators=(',', ':'))});\n"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text, encoding="utf-8")
+    return len(text.encode())
+
+
+def _prepare(out: Path) -> None:
+    """An empty or new folder, or an earlier board (whose data and pages are replaced); anything else is refused."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / INDEX).is_file():
+        raise ConfigError(f"--out {out}: a folder that holds something other than a board; give a new or empty one")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        shutil.rmtree(out / "data", ignore_errors=True)
+        shutil.copytree(STATIC, out, dirs_exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
+
+
+class _Writer:
+    """Writes maps and expert tracks once each, and one replay per episode."""
+
+    def __init__(self, out: Path):
+        self.out = out
+        self.maps: dict[str, str | None] = {}  # network spec -> map key (None: not found)
+        self.experts: dict[Path, str] = {}
+        self.bytes = 0
+
+    def map_of(self, network: str) -> str | None:
+        if network not in self.maps:
+            try:
+                net_file = network_file(network)
+                key = map_key(network, net_file)
+                self.bytes += write_data(self.out / "data" / "maps" / f"{key}.js", "map", key, encode_map(net_file))
+            except ConfigError:
+                key = None
+            self.maps[network] = key
+        return self.maps[network]
+
+    def expert_of(self, folder: Path | None) -> str | None:
+        if folder is None:
+            return None
+        if folder not in self.experts:
+            key = hashlib.sha1(str(folder.resolve()).encode()).hexdigest()[:12]
+            rows = read_rows(folder / "log.jsonl")
+            self.bytes += write_data(self.out / "data" / "experts" / f"{key}.js", "expert", key, encode_track(rows))
+            self.experts[folder] = key
+        return self.experts[folder]
+
+    def episode(self, entry: Entry) -> dict[str, Any]:
+        """Writes the entry's replay; returns its summary row for the index."""
+        row = {"id": entry.id, "run": entry.run, "planner": entry.planner, "mode": entry.mode,
+               "scenario": entry.scenario, "type": entry.type, "network": entry.network, "route": entry.route,
+               "seed": entry.seed, "start": entry.start, "status": entry.status, "reason": entry.reason,
+               "score": score(entry), "score_tl": score(entry, "cls_tl") if entry.mode != "open" else None,
+               "fails": failed_checks(entry), "map": self.map_of(entry.network), "replay": False,
+               "events": {}, "thumb": [], "llm_driven": _llm_driven(entry.record.get("planner_stats"))}
+        if entry.folder is None:
+            return row
+        try:
+            rows = read_rows(entry.folder / "log.jsonl")
+            replay = encode_episode(rows)
+            expert = self.expert_of(entry.expert)
+        except ConfigError as exc:  # an unreadable log leaves this episode without a replay, not the board
+            row["problem"] = str(exc)
+            return row
+        replay.update({"id": entry.id, "map": row["map"], "expert": expert, "scores": entry.scores,
+                       "metrics": read_json(entry.folder / "metrics.json"),
+                       "timing": read_json(entry.folder / "timing.json"),
+                       "planner_stats": entry.record.get("planner_stats")})
+        self.bytes += write_data(self.out / "data" / "episodes" / f"{entry.id}.js", "episode", entry.id, replay)
+        row.update(replay=True, events=event_counts(replay), thumb=thumbnail_path(rows))
+        return row
+
+
+def _llm_driven(stats: dict | None) -> float | None:
+    if not stats or not stats.get("calls"):
+        return None
+    return round(100.0 * stats.get("driven_llm", 0) / stats["calls"], 1)
+
+
+def _run_summary(run: Run) -> dict[str, Any]:
+    return {"label": run.label, "path": str(run.path), "kind": run.kind, "tables": run_tables(run),
+            "planners": sorted({e.planner for e in run.entries}), "modes": sorted({e.mode for e in run.entries}),
+            "episodes": len(run.entries)}
+
+
+def build_site(run_dirs: list[Path], out: Path, progress=None) -> SiteSummary:
+    """The board of the given run folders in `out`; `progress(done, total)` is called as episodes are written."""
+    t0 = time.perf_counter()
+    runs = read_runs(run_dirs)
+    _prepare(out)
+    writer = _Writer(out)
+    entries = [e for run in runs for e in run.entries]
+    rows = []
+    for k, entry in enumerate(entries):
+        rows.append(writer.episode(entry))
+        if progress:
+            progress(k + 1, len(entries))
+    index = {"style": STYLE, "runs": [_run_summary(r) for r in runs], "failures": failure_counts(runs),
+             "checks": {check: label for check, (label, _) in CHECKS.items()},
+             "maps": sorted({key for key in writer.maps.values() if key}), "entries": rows}
+    writer.bytes += write_data(out / INDEX, "index", "index", index)
+    size = writer.bytes + sum(p.stat().st_size for p in STATIC.rglob("*") if p.is_file())
+    return SiteSummary(out, len(runs), len(rows), sum(r["replay"] for r in rows), size, time.perf_counter() - t0)
