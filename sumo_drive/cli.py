@@ -5,11 +5,11 @@ import sys
 
 from agent.config_files import ConfigError
 from sumo_drive.commands import eval as eval_cmd
-from sumo_drive.commands import dataset, init_model, nets, render, run, train
+from sumo_drive.commands import board, dataset, init_model, nets, render, run, train
 from sumo_drive.commands.common import EXIT_USAGE, Parser
 
 COMMANDS = {"run": run, "nets": nets, "render": render, "eval": eval_cmd, "dataset": dataset,
-            "init-model": init_model, "train": train}
+            "init-model": init_model, "train": train, "board": board}
 
 
 def build_parser() -> Parser:
