@@ -11,6 +11,7 @@ from eval.board.replay_data import CATEGORIES, delta, encode_episode, encode_tra
 from eval.board.runs import network_file
 from eval.board.serve import make_server
 from eval.board.site import build_site
+from eval.board.site import read_data as site_data
 from sumo_drive.cli import main as cli_main
 from tests import board_runs
 from tests.board_runs import SCENARIOS
@@ -21,8 +22,7 @@ CLEAN = "intersection/north_straight/s1/t100.0"
 
 def read_data(path):
     """The object a data script hands to Board.put."""
-    text = path.read_text()
-    return json.loads(text[text.index(",", text.index(",") + 1) + 1:-len(");\n")])
+    return site_data(path)[2]
 
 
 def undelta(values, stride=1):

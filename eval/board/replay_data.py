@@ -24,11 +24,11 @@ TEXT_META = ("llm_chain",)  # plan_meta strings moved into the text table
 
 
 def cm(value: float) -> int:
-    return int(round(100.0 * value))
+    return round(100.0 * value)
 
 
 def mrad(value: float) -> int:
-    return int(round(1000.0 * value))
+    return round(1000.0 * value)
 
 
 def _meta(meta: dict[str, Any], text_index) -> dict[str, Any]:
@@ -81,7 +81,7 @@ def encode_episode(rows: list[dict[str, Any]]) -> dict[str, Any]:
             if track is None:
                 track = [k, i]
                 tracks.append(track)
-            track += [cm(ax), cm(ay), mrad(ayaw), cm(speed)]
+            track += [round(100.0 * ax), round(100.0 * ay), round(1000.0 * ayaw), round(100.0 * speed)]
             seen[k] = track
         open_tracks = seen
         step_signals = []

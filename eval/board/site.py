@@ -57,6 +57,14 @@ def write_data(path: Path, kind: str, key: str, data: Any) -> int:
     return len(text.encode())
 
 
+def read_data(path: Path) -> tuple[str, str, Any]:
+    """(kind, key, data) of a file written by write_data."""
+    text, decoder = path.read_text(encoding="utf-8"), json.JSONDecoder()
+    kind, end = decoder.raw_decode(text, len("Board.put("))
+    key, end = decoder.raw_decode(text, end + 1)
+    return kind, key, decoder.raw_decode(text, end + 1)[0]
+
+
 def _prepare(out: Path) -> None:
     """An empty or new folder, or an earlier board (whose data and pages are replaced); anything else is refused."""
     if out.exists() and not out.is_dir():

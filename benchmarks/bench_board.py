@@ -1,0 +1,107 @@
+"""The evaluation board: build time and size of the site for some run folders, and how long its pages take to open
+in headless Chromium (from disk, fresh profile).
+
+    python benchmarks/bench_board.py RUN_DIR [RUN_DIR ...] [--out SITE] [--repeats 3] [--screenshot PNG]
+
+Build: `sumo-drive board` in a fresh process (imports included), `--repeats` times, wall clock and CPU time (the
+CPU time says what the build costs when other jobs share the cores). Pages: the overview, the
+scenario table (its thumbnails in view drawn), the comparison, and the scenario page of the lowest-scoring
+closed-loop episode (its first frame drawn), each opened `--repeats` times; the time is from navigation to the page
+being ready. `--screenshot` saves that scenario page, played to its first collision or red light if any.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from eval.board.site import read_data  # noqa: E402
+from tests.browser import Browser, chromium  # noqa: E402
+
+READY = {"index.html": "document.querySelectorAll('#failure-counts tbody tr').length",
+         "scenarios.html": "document.querySelectorAll('canvas.thumb[data-drawn]').length",
+         "compare.html": "document.querySelectorAll('#table tbody tr').length",
+         "scenario.html": "window.boardPlayer !== undefined"}
+
+
+def build(run_dirs: list[str], out: Path) -> tuple[float, float]:
+    """(wall seconds, CPU seconds) of one `sumo-drive board` in a fresh process."""
+    t0, cpu0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run([sys.executable, "-m", "sumo_drive.cli", "board", *run_dirs, "--out", str(out), "--quiet"],
+                   check=True, stdout=subprocess.DEVNULL)
+    cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.perf_counter() - t0, cpu.ru_utime - cpu0.ru_utime + cpu.ru_stime - cpu0.ru_stime
+
+
+def site_size(out: Path) -> tuple[int, int, int]:
+    """(bytes, files, largest file's bytes)."""
+    sizes = [p.stat().st_size for p in out.rglob("*") if p.is_file()]
+    return sum(sizes), len(sizes), max(sizes)
+
+
+def open_time(browser: Browser, url: str, ready: str) -> float:
+    t0 = time.perf_counter()
+    browser.goto(url)
+    browser.wait_for(ready, timeout=30)
+    return time.perf_counter() - t0
+
+
+def worst_episode(index: dict) -> dict:
+    closed = [e for e in index["entries"] if e["replay"] and e["mode"] != "open" and e["score"] is not None]
+    return min(closed or [e for e in index["entries"] if e["replay"]], key=lambda e: (e["score"] or 0, e["id"]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run_dirs", nargs="+")
+    parser.add_argument("--out", type=Path, default=Path("/tmp/bench-board"))
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--screenshot", type=Path, default=None)
+    args = parser.parse_args()
+    env_note = f"load average {os.getloadavg()[0]:.1f}"
+    builds = [build(args.run_dirs, args.out) for _ in range(args.repeats)]
+    total, files, largest = site_size(args.out)
+    index = read_data(args.out / "data" / "index.js")[2]
+    replays = sum(e["replay"] for e in index["entries"])
+    print(f"build (fresh process): median {statistics.median(b[0] for b in builds):.1f} s wall "
+          f"({', '.join(f'{b[0]:.1f}' for b in builds)}), {statistics.median(b[1] for b in builds):.1f} s CPU; "
+          f"{env_note}")
+    print(f"site: {total / 1e6:.1f} MB in {files} files, {len(index['entries'])} episodes ({replays} replays), "
+          f"{total / max(1, replays) / 1e3:.0f} kB per replay, largest file {largest / 1e3:.0f} kB")
+    executable = chromium()
+    if executable is None:
+        print("no chromium: page times skipped")
+        return
+    worst = worst_episode(index)
+    pages = {"index.html": "index.html", "scenarios.html": "scenarios.html", "compare.html": "compare.html",
+             "scenario.html": f"scenario.html?id={worst['id']}"}
+    browser = Browser(executable)
+    try:
+        for name, page in pages.items():
+            times = [open_time(browser, f"file://{args.out.resolve()}/{page}", READY[name])
+                     for _ in range(args.repeats)]
+            errors = browser.errors()
+            print(f"{name}: median {statistics.median(times):.2f} s ({', '.join(f'{t:.2f}' for t in times)})"
+                  + (f"; console errors: {errors}" if errors else ""))
+        if args.screenshot:
+            browser.goto(f"file://{args.out.resolve()}/{pages['scenario.html']}")
+            browser.wait_for(READY["scenario.html"])
+            browser.evaluate("(() => { const ev = window.boardPlayer.replays[0].episode.events.find(e => "
+                             "Board.style().alert_kinds.includes(e.kind)); const p = window.boardPlayer; "
+                             "p.seek(ev ? ev.t - p.replays[0].episode.steps[0].t : p.duration / 2); })()")
+            time.sleep(0.3)
+            browser.screenshot(args.screenshot)
+            print(f"screenshot of {worst['scenario']} ({worst['planner']}, {worst['mode']}): {args.screenshot}")
+    finally:
+        browser.close()
+
+
+if __name__ == "__main__":
+    main()
