@@ -2,18 +2,24 @@
 in headless Chromium (from disk, fresh profile).
 
     python benchmarks/bench_board.py RUN_DIR [RUN_DIR ...] [--out SITE] [--repeats 3] [--screenshot PNG]
+                                     [--scale-to N]
 
 Build: `sumo-drive board` in a fresh process (imports included), `--repeats` times, wall clock and CPU time (the
 CPU time says what the build costs when other jobs share the cores). Pages: the overview, the
 scenario table (its thumbnails in view drawn), the comparison, and the scenario page of the lowest-scoring
 closed-loop episode (its first frame drawn), each opened `--repeats` times; the time is from navigation to the page
-being ready. `--screenshot` saves that scenario page, played to its first collision or red light if any.
+being ready (wall clock, and the main thread's busy time, which other jobs on the machine disturb less).
+`--screenshot` saves that scenario page, played to its first collision or red light if any. `--scale-to N` first
+makes each eval run N episodes long by repeating its episodes under new start times (linked, not copied), to
+measure a board larger than the runs at hand.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -40,17 +46,47 @@ def build(run_dirs: list[str], out: Path) -> tuple[float, float]:
     return time.perf_counter() - t0, cpu.ru_utime - cpu0.ru_utime + cpu.ru_stime - cpu0.ru_stime
 
 
+def scaled_run(run: Path, n: int, out: Path) -> Path:
+    """An eval run folder of n episode records: the run's own, repeated with their scenario's start time shifted
+    by 1000 s per repetition; episode folders and references are symbolic links to the run's."""
+    from eval.results import RESULTS_FILE, read_results
+    from eval.runner import episode_dir
+    records = read_results(run / RESULTS_FILE)
+    episodes = [r for r in records if r.get("kind") == "episode"]
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir(parents=True)
+    (out / "references").symlink_to((run / "references").resolve())
+    scaled = [r for r in records if r.get("kind") != "episode"]
+    for k in range(n):
+        rec = dict(episodes[k % len(episodes)])
+        network, route, seed, start = rec["scenario_id"].rsplit("/", 3)
+        rec["scenario_id"] = f"{network}/{route}/{seed}/t{float(start[1:]) + 1000 * (k // len(episodes)):.1f}"
+        rec["key"] = f"episode|{rec['scenario_id']}|{rec['planner']}|{rec['mode']}"
+        source = episode_dir(run, rec["planner"], rec["mode"], episodes[k % len(episodes)]["scenario_id"])
+        target = episode_dir(out, rec["planner"], rec["mode"], rec["scenario_id"])
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if source.is_dir():
+            target.symlink_to(source.resolve())
+        scaled.append(rec)
+    (out / RESULTS_FILE).write_text("".join(json.dumps(r) + "\n" for r in scaled))
+    return out
+
+
 def site_size(out: Path) -> tuple[int, int, int]:
     """(bytes, files, largest file's bytes)."""
     sizes = [p.stat().st_size for p in out.rglob("*") if p.is_file()]
     return sum(sizes), len(sizes), max(sizes)
 
 
-def open_time(browser: Browser, url: str, ready: str) -> float:
-    t0 = time.perf_counter()
+def open_time(browser: Browser, url: str, ready: str) -> tuple[float, float]:
+    """(wall seconds, seconds of work on the page's main thread) from navigation to `ready`."""
+    task = lambda: next(m["value"] for m in browser.send("Performance.getMetrics")["metrics"]  # noqa: E731
+                        if m["name"] == "TaskDuration")
+    browser.goto("about:blank")
+    t0, busy0 = time.perf_counter(), task()
     browser.goto(url)
     browser.wait_for(ready, timeout=30)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, task() - busy0
 
 
 def worst_episode(index: dict) -> dict:
@@ -64,7 +100,11 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("/tmp/bench-board"))
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--screenshot", type=Path, default=None)
+    parser.add_argument("--scale-to", type=int, default=None)
     args = parser.parse_args()
+    if args.scale_to:
+        args.run_dirs = [str(scaled_run(Path(d), args.scale_to, Path(f"/tmp/bench-board-run{k}")))
+                         if (Path(d) / "results.jsonl").is_file() else d for k, d in enumerate(args.run_dirs)]
     env_note = f"load average {os.getloadavg()[0]:.1f}"
     builds = [build(args.run_dirs, args.out) for _ in range(args.repeats)]
     total, files, largest = site_size(args.out)
@@ -83,13 +123,15 @@ def main() -> None:
     pages = {"index.html": "index.html", "scenarios.html": "scenarios.html", "compare.html": "compare.html",
              "scenario.html": f"scenario.html?id={worst['id']}"}
     browser = Browser(executable)
+    browser.send("Performance.enable")
     try:
         for name, page in pages.items():
             times = [open_time(browser, f"file://{args.out.resolve()}/{page}", READY[name])
                      for _ in range(args.repeats)]
             errors = browser.errors()
-            print(f"{name}: median {statistics.median(times):.2f} s ({', '.join(f'{t:.2f}' for t in times)})"
-                  + (f"; console errors: {errors}" if errors else ""))
+            print(f"{name}: median {statistics.median(t[0] for t in times):.2f} s wall "
+                  f"({', '.join(f'{t[0]:.2f}' for t in times)}), main thread busy "
+                  f"{statistics.median(t[1] for t in times):.2f} s" + (f"; console errors: {errors}" if errors else ""))
         if args.screenshot:
             browser.goto(f"file://{args.out.resolve()}/{pages['scenario.html']}")
             browser.wait_for(READY["scenario.html"])

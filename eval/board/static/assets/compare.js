@@ -57,7 +57,7 @@
     .map((c) => el("th", {}, c))));
   const badges = (e) => [e.status !== "ok" ? el("span", { class: "badge fail" }, "job " + e.status) : null,
     ...e.fails.map((f) => el("span", { class: "badge fail" }, index.checks[f]))];
-  table.tBodies[0].append(...pairs.map((p) => el("tr", { class: p.delta < -0.005 ? "worse" : p.delta > 0.005 ? "better" : null },
+  const row = (p) => el("tr", { class: p.delta < -0.005 ? "worse" : p.delta > 0.005 ? "better" : null },
     el("td", {}, el("a", { href: link("scenario.html", { id: p.a.id }) }, p.a.scenario)),
     el("td", {}, p.a.type), el("td", {}, p.a.mode),
     el("td", { class: "num" }, el("a", { href: link("scenario.html", { id: p.a.id }), class: Board.scoreClass(p.a.score) }, fmt(p.a.score))),
@@ -65,7 +65,17 @@
     el("td", { class: "num delta" }, p.delta === null ? "–" : (p.delta > 0 ? "+" : "") + p.delta.toFixed(2)),
     el("td", {}, badges(p.a)), el("td", {}, badges(p.b)),
     el("td", {}, el("a", { href: link("compare.html", { a, b, mode: modeSelect.value, s: p.a.scenario, m: p.a.mode }) },
-      "side by side")))));
+      "side by side")));
+  const PAGE = 100;
+  let shown = 0;
+  const more = el("button", { id: "more", type: "button", onclick: () => showMore() }, `show ${PAGE} more`);
+  table.after(more);
+  function showMore() {
+    table.tBodies[0].append(...pairs.slice(shown, shown + PAGE).map(row));
+    shown = Math.min(pairs.length, shown + PAGE);
+    more.hidden = shown >= pairs.length;
+  }
+  showMore();
 
   const chosen = pairs.find((p) => p.a.scenario === params.get("s") && p.a.mode === params.get("m"));
   if (chosen) detail(chosen);

@@ -46,17 +46,24 @@
   form.addEventListener("input", apply);
   form.addEventListener("submit", (e) => e.preventDefault());
 
-  // ---- table
+  // ---- table: the filtered episodes, sorted, PAGE rows at a time (more on request)
+  const PAGE = 100;
+  let limit = PAGE;
   const table = document.getElementById("table");
   const head = el("tr", {}, columns.map((c) => el("th", {
     "data-key": c.key, class: c.sort ? "sortable" : null, onclick: c.sort ? () => sortBy(c.key) : null,
   }, c.label)));
   table.tHead.append(head);
   const body = table.tBodies[0];
-  const rows = new Map(entries.map((e) => [e.id, row(e)]));
+  const more = el("button", { id: "more", type: "button", hidden: true,
+                             onclick: () => { limit += PAGE; render(); } }, `show ${PAGE} more`);
+  table.after(more);
+  const rows = new Map();
   let sort = { key: params.get("sort") || "score", dir: params.get("dir") === "desc" ? -1 : 1 };
+  let thumbnails = null;  // the observer that draws thumbnails as they scroll into view
 
-  function row(e) {
+  function rowOf(e) {
+    if (rows.has(e.id)) return rows.get(e.id);
     const href = Board.link("scenario.html", { id: e.id });
     const thumb = el("canvas", { class: "thumb", width: 128, height: 72, "data-id": e.id });
     const events = Object.entries(e.events).map(([k, n]) => el("span", {
@@ -64,7 +71,7 @@
       k.replace(/_/g, " ")));
     const fails = e.fails.map((f) => el("span", { class: "badge fail" }, index.checks[f]));
     if (e.status !== "ok") fails.unshift(el("span", { class: "badge fail", title: e.reason }, "job " + e.status));
-    return el("tr", { "data-id": e.id },
+    const tr = el("tr", { "data-id": e.id },
       el("td", {}, el("a", { href }, thumb)),
       el("td", {}, el("a", { href }, e.scenario)),
       el("td", {}, e.type), el("td", {}, e.network), el("td", {}, e.run), el("td", {}, e.planner),
@@ -73,6 +80,9 @@
       el("td", { class: "num" }, fmt(e.score_tl)),
       el("td", {}, fails), el("td", {}, events),
       el("td", { class: "num" }, fmt(e.llm_driven, 1)));
+    rows.set(e.id, tr);
+    if (thumbnails) thumbnails.observe(thumb);
+    return tr;
   }
 
   function sortBy(key) {
@@ -97,47 +107,45 @@
   }
 
   function apply() {
-    const f = filters();
-    let shown = 0;
-    for (const e of entries) {
-      const visible = matches(e, f);
-      rows.get(e.id).hidden = !visible;
-      shown += visible;
-    }
-    document.getElementById("count").textContent = `${shown} of ${entries.length} episodes`;
-    const q = new URLSearchParams(Object.entries(f).filter(([, v]) => v !== ""));
-    if (sort.key !== "score") q.set("sort", sort.key);
-    if (sort.dir < 0) q.set("dir", "desc");
-    history.replaceState(null, "", "?" + q.toString());
+    limit = PAGE;
+    render();
   }
 
   function render() {
+    const f = filters();
     const column = columns.find((c) => c.key === sort.key) || columns[7];
     const value = column.sort;
-    const sorted = entries.slice().sort((a, b) => {
+    const shown = entries.filter((e) => matches(e, f)).sort((a, b) => {
       const va = value(a), vb = value(b);
       if (va === vb) return a.scenario < b.scenario ? -1 : a.scenario > b.scenario ? 1 : 0;
       if (va === null || va === undefined) return 1;  // missing values last, whatever the direction
       if (vb === null || vb === undefined) return -1;
       return (va < vb ? -1 : 1) * sort.dir;
     });
-    body.replaceChildren(...sorted.map((e) => rows.get(e.id)));
+    body.replaceChildren(...shown.slice(0, limit).map(rowOf));
+    more.hidden = shown.length <= limit;
+    document.getElementById("count").textContent = `${shown.length} of ${entries.length} episodes` +
+      (shown.length > limit ? ` · the first ${limit} shown` : "");
     head.querySelectorAll("th").forEach((th) => {
       th.classList.toggle("asc", th.dataset.key === column.key && sort.dir > 0);
       th.classList.toggle("desc", th.dataset.key === column.key && sort.dir < 0);
     });
-    apply();
+    const q = new URLSearchParams(Object.entries(f).filter(([, v]) => v !== ""));
+    if (sort.key !== "score") q.set("sort", sort.key);
+    if (sort.dir < 0) q.set("dir", "desc");
+    history.replaceState(null, "", "?" + q.toString());
   }
 
   // ---- thumbnails, drawn when they scroll into view
   const maps = {};
+  const byId = new Map(entries.map((e) => [e.id, e]));
   Promise.all(index.maps.map((k) => Board.load("map", k).then((m) => { maps[k] = m; }))).then(() => {
-    const seen = new IntersectionObserver((items) => items.forEach((item) => {
+    thumbnails = new IntersectionObserver((items) => items.forEach((item) => {
       if (!item.isIntersecting) return;
-      seen.unobserve(item.target);
-      thumbnail(item.target, entries.find((e) => e.id === item.target.dataset.id));
+      thumbnails.unobserve(item.target);
+      thumbnail(item.target, byId.get(item.target.dataset.id));
     }), { rootMargin: "200px" });
-    document.querySelectorAll("canvas.thumb").forEach((c) => seen.observe(c));
+    rows.forEach((tr) => thumbnails.observe(tr.querySelector("canvas.thumb")));
   });
 
   function thumbnail(canvas, e) {
