@@ -202,3 +202,21 @@ def test_server_lists_no_folder_and_serves_nothing_outside_the_site(server, path
     assert b"outside" not in body and b"root:" not in body and b"Directory listing" not in body
     if status == 301:  # a folder without its slash is redirected to it, and that is not listed either
         assert _get(server, path + "/")[0] == 404
+
+
+def test_a_drive_run_is_scored_against_an_expert_log_beside_it(tmp_path):
+    drive = board_runs.drive_run(tmp_path / "drive")
+    alone = read_data_of(build_site([drive], tmp_path / "site1"))
+    assert alone["entries"][0]["score"] is None and alone["entries"][0]["fails"] == []
+    expert = board_runs.drive_run(tmp_path / "expert")
+    (expert / "metrics.json").write_text(json.dumps({**json.loads((expert / "metrics.json").read_text()),
+                                                     "planner": "expert"}))
+    paired = read_data_of(build_site([drive], tmp_path / "site2"))
+    assert paired["entries"][0]["score"] == 100.0
+    episode = site_data(tmp_path / "site2" / "data" / "episodes" / f"{paired['entries'][0]['id']}.js")[2]
+    assert episode["expert"] is not None
+    assert (tmp_path / "site2" / "data" / "experts" / f"{episode['expert']}.js").is_file()
+
+
+def read_data_of(summary):
+    return read_data(summary.path / "data" / "index.js")

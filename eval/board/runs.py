@@ -84,10 +84,18 @@ def read_runs(paths: list[Path]) -> list[Run]:
 def _reference_index(path: Path) -> dict[tuple, list[Path]]:
     """(network, route, seed) -> the reference folders of an eval run."""
     index: dict[tuple, list[Path]] = {}
-    for folder in sorted((path / "references").glob("*/log.jsonl")):
+    for folder in sorted((path / "references").glob("*/log.jsonl"), key=_until):
         m = read_json(folder.parent / "metrics.json")
         index.setdefault((m.get("network"), m.get("route"), m.get("seed")), []).append(folder.parent)
     return index
+
+
+def _until(log: Path) -> float:
+    """The end time in a reference folder's name (NAME__untilT), so that the longest reference sorts last."""
+    try:
+        return float(log.parent.name.rsplit("__until", 1)[1])
+    except (IndexError, ValueError):
+        return 0.0
 
 
 def _eval_run(path: Path, label: str) -> Run:
@@ -96,9 +104,15 @@ def _eval_run(path: Path, label: str) -> Run:
         raise ConfigError(f"{path / RESULTS_FILE}: no records")
     references = _reference_index(path)
     entries = []
-    latest = {rec["key"]: rec for rec in records if rec.get("kind") == "episode"}  # a rerun's record wins
-    for rec in latest.values():
-        sc = _scenario_fields(rec["scenario_id"])
+    first: dict[str, dict] = {}  # the first record of a key counts, as for the batch runner (eval/results.py)
+    for rec in records:
+        if rec.get("kind") == "episode":
+            first.setdefault(rec["key"], rec)
+    for rec in first.values():
+        try:
+            sc = _scenario_fields(rec["scenario_id"])
+        except ConfigError as exc:
+            raise ConfigError(f"{path / RESULTS_FILE}: {exc}") from None
         folder = episode_dir(path, rec["planner"], rec["mode"], rec["scenario_id"])
         found = references.get((sc["network"], sc["route"], sc["seed"]), [])
         entries.append(Entry(entry_id(label, rec["planner"], rec["mode"], rec["scenario_id"]), label, rec["planner"],
