@@ -15,7 +15,7 @@ import websocket
 
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--hide-scrollbars", "--window-size=1400,1000", "--remote-debugging-port=0")
+         "--disable-dev-shm-usage", "--hide-scrollbars", "--window-size=1400,1000", "--remote-debugging-port=0")
 START_TIMEOUT = 30.0  # s for the browser to open its debugging port
 
 

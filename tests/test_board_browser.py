@@ -65,7 +65,6 @@ def test_every_page_loads_without_console_errors(browser, site):
         open_page(browser, site, f"scenario.html?id={entry_id(browser, 'A', HIT, mode)}")
         assert browser.wait_for("window.boardPlayer !== undefined")
         assert browser.errors() == [], mode
-    browser.evaluate("0")
     drive = browser.evaluate("Board.index().entries.find(e => e.run === 'drive').id")
     open_page(browser, site, f"scenario.html?id={drive}")
     assert browser.wait_for("window.boardPlayer !== undefined") and browser.errors() == []

@@ -51,7 +51,7 @@ class Run:
     label: str
     path: Path
     kind: str  # 'eval' or 'run'
-    records: list[dict[str, Any]]  # results.jsonl records ([] for a run folder)
+    records: list[dict[str, Any]]  # results.jsonl records, the first of each job ([] for a run folder)
     entries: list[Entry]
 
 
@@ -120,7 +120,8 @@ def _eval_run(path: Path, label: str) -> Run:
                              sc["seed"], sc["start"], rec.get("status", "error"), rec.get("reason", ""),
                              rec.get("scores"), folder if (folder / "log.jsonl").is_file() else None,
                              found[-1] if found else None, rec))
-    return Run(label, path, "eval", records, sorted(entries, key=_order))
+    kept = [r for r in records if r.get("kind") != "episode"] + list(first.values())
+    return Run(label, path, "eval", kept, sorted(entries, key=_order))
 
 
 def _scenario_fields(scenario_id: str) -> dict[str, Any]:

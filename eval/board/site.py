@@ -85,7 +85,7 @@ class _Writer:
     def __init__(self, out: Path):
         self.out = out
         self.maps: dict[str, str | None] = {}  # network spec -> map key (None: not found)
-        self.experts: dict[Path, str] = {}
+        self.experts: dict[Path, str | None] = {}
         self.bytes = 0
 
     def map_of(self, network: str) -> str | None:
@@ -104,8 +104,12 @@ class _Writer:
             return None
         if folder not in self.experts:
             key = hashlib.sha1(str(folder.resolve()).encode()).hexdigest()[:12]
-            rows = read_rows(folder / "log.jsonl")
-            self.bytes += write_data(self.out / "data" / "experts" / f"{key}.js", "expert", key, encode_track(rows))
+            try:
+                track = encode_track(read_rows(folder / "log.jsonl"))
+            except ConfigError:  # an unreadable expert log: its episodes are drawn without the expert
+                key = None
+            else:
+                self.bytes += write_data(self.out / "data" / "experts" / f"{key}.js", "expert", key, track)
             self.experts[folder] = key
         return self.experts[folder]
 
@@ -121,15 +125,13 @@ class _Writer:
             return row
         try:
             rows = read_rows(entry.folder / "log.jsonl")
-            replay = encode_episode(rows)
-            expert = self.expert_of(entry.expert)
-        except ConfigError as exc:  # an unreadable log leaves this episode without a replay, not the board
+            files = {name: read_json(entry.folder / f"{name}.json") for name in ("metrics", "timing")}
+        except ConfigError as exc:  # an unreadable episode is shown without its replay; the board goes on
             row["problem"] = str(exc)
             return row
-        replay.update({"id": entry.id, "map": row["map"], "expert": expert, "scores": entry.scores,
-                       "metrics": read_json(entry.folder / "metrics.json"),
-                       "timing": read_json(entry.folder / "timing.json"),
-                       "planner_stats": entry.record.get("planner_stats")})
+        replay = encode_episode(rows)
+        replay.update(files, id=entry.id, map=row["map"], expert=self.expert_of(entry.expert), scores=entry.scores,
+                      planner_stats=entry.record.get("planner_stats"))
         self.bytes += write_data(self.out / "data" / "episodes" / f"{entry.id}.js", "episode", entry.id, replay)
         row.update(replay=True, events=event_counts(replay), thumb=thumbnail_path(rows))
         return row
