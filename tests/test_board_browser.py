@@ -2,6 +2,7 @@
 errors, from disk and from the server; the scenario table sorts and filters; the replay advances frames and draws
 the ego; the comparison shows both runs, the largest regression first."""
 import os
+import re
 import threading
 
 import imageio.v3 as iio
@@ -53,21 +54,29 @@ def entry_id(browser, run, scenario, mode):
                             f"&& e.mode === {mode!r}).id")
 
 
+def assert_clean(browser, page):
+    """No console errors, and no value the page failed to format."""
+    assert browser.errors() == [], page
+    text = browser.evaluate("document.body.innerText")
+    assert not re.search(r"\b(null|undefined|NaN)\b", text), page
+
+
 def test_every_page_loads_without_console_errors(browser, site):
     for page, ready in [("index.html", "document.querySelectorAll('#failure-counts tbody tr').length"),
                         ("scenarios.html", "document.querySelectorAll('#table tbody tr').length"),
                         ("compare.html", "document.querySelectorAll('#table tbody tr').length")]:
         open_page(browser, site, page)
         assert browser.wait_for(ready), page
-        assert browser.errors() == [], page
+        assert_clean(browser, page)
     open_page(browser, site, "index.html")
     for mode in ("open", "nr"):
         open_page(browser, site, f"scenario.html?id={entry_id(browser, 'A', HIT, mode)}")
         assert browser.wait_for("window.boardPlayer !== undefined")
-        assert browser.errors() == [], mode
+        assert_clean(browser, mode)
     drive = browser.evaluate("Board.index().entries.find(e => e.run === 'drive').id")
     open_page(browser, site, f"scenario.html?id={drive}")
-    assert browser.wait_for("window.boardPlayer !== undefined") and browser.errors() == []
+    assert browser.wait_for("window.boardPlayer !== undefined")
+    assert_clean(browser, "drive")
 
 
 def test_pages_load_from_the_server_too(browser, site):

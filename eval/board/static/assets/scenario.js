@@ -38,9 +38,9 @@
         e.llm_driven !== null && e.llm_driven !== undefined ? el("span", {}, ` · model plans driven ${fmt(e.llm_driven, 1)} %`) : null,
         e.status !== "ok" ? el("span", { class: "badge fail" }, `job ${e.status}: ${e.reason}`) : null,
         e.fails.map((f) => el("span", { class: "badge fail" }, index.checks[f]))),
-      siblings.length ? el("div", { class: "siblings" }, "Same scenario: ", siblings.map((o) =>
+      el("div", { class: "siblings" }, siblings.length ? "Same scenario: " : "", siblings.map((o) =>
         el("a", { href: Board.link("scenario.html", { id: o.id }), class: Board.scoreClass(o.score) },
-           `${o.run} · ${o.planner} · ${o.mode} ${fmt(o.score, 1)}`))) : null);
+           `${o.run} · ${o.planner} · ${o.mode} ${fmt(o.score, 1)}`))));
   }
 
   function legend() {
@@ -112,7 +112,7 @@
     }
     if ("llm_latency_ms" in m) rows.push(["model latency", `${fmt(m.llm_latency_ms, 1)} ms`]);
     const timing = episode.data.timing || {};
-    if (timing.planner_ms_median !== undefined) {
+    if (timing.planner_ms_median !== undefined && timing.planner_ms_median !== null) {
       rows.push(["planner latency (episode)", `median ${fmt(timing.planner_ms_median, 1)} ms, p95 ${fmt(timing.planner_ms_p95, 1)} ms`]);
     }
     const shown = new Set(["driven", "llm_reason", "llm_latency_ms", "llm_chain"]);
