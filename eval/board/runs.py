@@ -36,7 +36,7 @@ class Entry:
     route: str
     seed: int | None
     start: float | None  # sim time the planner took over (s)
-    status: str  # 'ok' or 'error' (the job's)
+    status: str  # the job's: 'ok', or how it failed ('error', 'timeout', ...)
     reason: str
     scores: dict[str, Any] | None
     folder: Path | None  # the episode's folder; None when its job left none
