@@ -92,6 +92,8 @@ def test_replay_keeps_poses_road_users_signals_plans_and_events(tmp_path):
                     *poses], 3)[3:]
     assert [plan[3 * k + 1] / 100 for k in range(16)] == pytest.approx([p[1] for p in log[step]["plan"]], abs=0.005)
     assert data["texts"][chain] == log[step]["chain"]
+    meta = dict(zip(data["meta_keys"], meta))
+    assert meta == {**log[step]["plan_meta"], "llm_chain": meta["llm_chain"]}
     assert data["texts"][meta["llm_chain"]] == "1. Preliminary action: stop"
     assert data["events"] == [[30, "collision", "collision with car.0 (vehicle, active_front, at fault)",
                                {"other_id": "car.0", "category": "vehicle", "collision_type": "active_front",

@@ -10,6 +10,7 @@ costs a few characters a step. Road users, stop lines and texts are written once
     lines    [[tls, link, ax, ay, bx, by], ...]     signals: per step [line, index into STATES, ...]
     texts    [chain or model text, ...]
     replans  [[step, [x, y, yaw] x 16 (3, the first pose relative to the ego's at that step), chain, meta], ...]
+             meta: the plan's metadata as values in the order of `meta_keys`
     events   [[step, kind, one-line text, details], ...]
 """
 from __future__ import annotations
@@ -31,16 +32,16 @@ def mrad(value: float) -> int:
     return round(1000.0 * value)
 
 
-def _meta(meta: dict[str, Any], text_index) -> dict[str, Any]:
-    out = {}
+def _meta(meta: dict[str, Any], text_index, keys: dict[str, int]) -> list[Any]:
+    """A plan's metadata as values in the order of the episode's key table (null where a plan lacks a key)."""
+    values: dict[int, Any] = {}
     for key, value in meta.items():
         if key in TEXT_META and isinstance(value, str):
-            out[key] = text_index(value)
+            value = text_index(value)
         elif isinstance(value, float):
-            out[key] = round(value, 4)
-        else:
-            out[key] = value
-    return out
+            value = round(value, 4)
+        values[keys.setdefault(key, len(keys))] = value
+    return [values.get(k) for k in range(max(values, default=-1) + 1)]
 
 
 def delta(values: list[int], stride: int = 1) -> list[int]:
@@ -56,6 +57,7 @@ def encode_episode(rows: list[dict[str, Any]]) -> dict[str, Any]:
     tracks: list[list[int]] = []
     line_index: dict[tuple, int] = {}
     texts: dict[str, int] = {}
+    meta_keys: dict[str, int] = {}
 
     def text(value: str) -> int:
         return texts.setdefault(value, len(texts))
@@ -92,14 +94,15 @@ def encode_episode(rows: list[dict[str, Any]]) -> dict[str, Any]:
         signals.append(step_signals)
         if "plan" in row:
             poses = [ego[-3], ego[-2], ego[-1]] + [v for p in row["plan"] for v in (cm(p[0]), cm(p[1]), mrad(p[2]))]
-            replans.append([i, delta(poses, 3)[3:], text(row.get("chain", "")), _meta(row.get("plan_meta", {}), text)])
+            replans.append([i, delta(poses, 3)[3:], text(row.get("chain", "")),
+                            _meta(row.get("plan_meta", {}), text, meta_keys)])
         for event in row.get("events", ()):
             details = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in event.items() if k != "kind"}
             events.append([i, event.get("kind", "?"), event_text(event), details])
     return {"t": delta(t), "ego": delta(ego, 3), "v": delta(v), "limit": delta(limit), "progress": delta(progress),
             "agents": agents, "tracks": [track[:2] + delta(track[2:], 4) for track in tracks],
             "lines": [list(key) for key in line_index], "signals": signals, "texts": list(texts),
-            "replans": replans, "events": events}
+            "meta_keys": list(meta_keys), "replans": replans, "events": events}
 
 
 def encode_track(rows: list[dict[str, Any]]) -> dict[str, Any]:

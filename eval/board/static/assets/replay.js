@@ -29,7 +29,8 @@ function decodeEpisode(data) {
                                 Math.round(steps[step].yaw * 1000), ...poses], 3).slice(3);
     const plan = [];
     for (let k = 0; k < flat.length; k += 3) plan.push([flat[k] / 100, flat[k + 1] / 100, flat[k + 2] / 1000]);
-    const m = Object.assign({}, meta);
+    const m = {};
+    meta.forEach((value, k) => { if (value !== null) m[data.meta_keys[k]] = value; });
     if (typeof m.llm_chain === "number") m.llm_chain = data.texts[m.llm_chain];
     return { step, plan, chain: data.texts[chain], meta: m };
   });
