@@ -223,3 +223,11 @@ def test_a_drive_run_is_scored_against_an_expert_log_beside_it(tmp_path):
 
 def read_data_of(summary):
     return read_data(summary.path / "data" / "index.js")
+
+
+def test_two_worker_processes_build_the_same_board(tmp_path):
+    runs = [board_runs.eval_run(tmp_path / "A", collide=(HIT,)), board_runs.drive_run(tmp_path / "drive")]
+    one, two = build_site(runs, tmp_path / "one"), build_site(runs, tmp_path / "two", workers=2)
+    assert read_data_of(one) == read_data_of(two) and one.bytes == two.bytes
+    for path in (tmp_path / "one" / "data").rglob("*.js"):
+        assert path.read_text() == (tmp_path / "two" / path.relative_to(tmp_path / "one")).read_text()

@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import hashlib
 import json
+import multiprocessing
 import shutil
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from itertools import repeat
 from pathlib import Path
 from typing import Any
 
@@ -79,62 +82,48 @@ def _prepare(out: Path) -> None:
         raise ConfigError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
 
 
-class _Writer:
-    """Writes maps and expert tracks once each, and one replay per episode."""
+def _write_map(out: Path, network: str) -> tuple[str | None, int]:
+    """(map key, bytes written) of a network; no key when its file cannot be found or read."""
+    try:
+        net_file = network_file(network)
+        key = map_key(network, net_file)
+        return key, write_data(out / "data" / "maps" / f"{key}.js", "map", key, encode_map(net_file))
+    except ConfigError:
+        return None, 0
 
-    def __init__(self, out: Path):
-        self.out = out
-        self.maps: dict[str, str | None] = {}  # network spec -> map key (None: not found)
-        self.experts: dict[Path, str | None] = {}
-        self.bytes = 0
 
-    def map_of(self, network: str) -> str | None:
-        if network not in self.maps:
-            try:
-                net_file = network_file(network)
-                key = map_key(network, net_file)
-                self.bytes += write_data(self.out / "data" / "maps" / f"{key}.js", "map", key, encode_map(net_file))
-            except ConfigError:
-                key = None
-            self.maps[network] = key
-        return self.maps[network]
+def _write_expert(out: Path, folder: Path) -> tuple[str | None, int]:
+    """(track key, bytes written) of an expert's log; no key when it cannot be read (its episodes go without)."""
+    key = hashlib.sha1(str(folder.resolve()).encode()).hexdigest()[:12]
+    try:
+        track = encode_track(read_rows(folder / "log.jsonl"))
+    except ConfigError:
+        return None, 0
+    return key, write_data(out / "data" / "experts" / f"{key}.js", "expert", key, track)
 
-    def expert_of(self, folder: Path | None) -> str | None:
-        if folder is None:
-            return None
-        if folder not in self.experts:
-            key = hashlib.sha1(str(folder.resolve()).encode()).hexdigest()[:12]
-            try:
-                track = encode_track(read_rows(folder / "log.jsonl"))
-            except ConfigError:  # an unreadable expert log: its episodes are drawn without the expert
-                key = None
-            else:
-                self.bytes += write_data(self.out / "data" / "experts" / f"{key}.js", "expert", key, track)
-            self.experts[folder] = key
-        return self.experts[folder]
 
-    def episode(self, entry: Entry) -> dict[str, Any]:
-        """Writes the entry's replay; returns its summary row for the index."""
-        row = {"id": entry.id, "run": entry.run, "planner": entry.planner, "mode": entry.mode,
-               "scenario": entry.scenario, "type": entry.type, "network": entry.network, "route": entry.route,
-               "seed": entry.seed, "start": entry.start, "status": entry.status, "reason": entry.reason,
-               "score": score(entry), "score_tl": score(entry, "cls_tl") if entry.mode != "open" else None,
-               "fails": failed_checks(entry), "map": self.map_of(entry.network), "replay": False,
-               "events": {}, "thumb": [], "llm_driven": _llm_driven(entry.record.get("planner_stats"))}
-        if entry.folder is None:
-            return row
-        try:
-            rows = read_rows(entry.folder / "log.jsonl")
-            files = {name: read_json(entry.folder / f"{name}.json") for name in ("metrics", "timing")}
-        except ConfigError as exc:  # an unreadable episode is shown without its replay; the board goes on
-            row["problem"] = str(exc)
-            return row
-        replay = encode_episode(rows)
-        replay.update(files, id=entry.id, map=row["map"], expert=self.expert_of(entry.expert), scores=entry.scores,
-                      planner_stats=entry.record.get("planner_stats"))
-        self.bytes += write_data(self.out / "data" / "episodes" / f"{entry.id}.js", "episode", entry.id, replay)
-        row.update(replay=True, events=event_counts(replay), thumb=thumbnail_path(rows))
-        return row
+def _write_episode(out: Path, entry: Entry, map_id: str | None, expert: str | None) -> tuple[dict[str, Any], int]:
+    """(the episode's row for the index, bytes written): its replay, unless its files cannot be read."""
+    row = {"id": entry.id, "run": entry.run, "planner": entry.planner, "mode": entry.mode,
+           "scenario": entry.scenario, "type": entry.type, "network": entry.network, "route": entry.route,
+           "seed": entry.seed, "start": entry.start, "status": entry.status, "reason": entry.reason,
+           "score": score(entry), "score_tl": score(entry, "cls_tl") if entry.mode != "open" else None,
+           "fails": failed_checks(entry), "map": map_id, "replay": False, "events": {}, "thumb": [],
+           "llm_driven": _llm_driven(entry.record.get("planner_stats"))}
+    if entry.folder is None:
+        return row, 0
+    try:
+        rows = read_rows(entry.folder / "log.jsonl")
+        files = {name: read_json(entry.folder / f"{name}.json") for name in ("metrics", "timing")}
+    except ConfigError as exc:  # an unreadable episode is shown without its replay; the board goes on
+        row["problem"] = str(exc)
+        return row, 0
+    replay = encode_episode(rows)
+    replay.update(files, id=entry.id, map=map_id, expert=expert, scores=entry.scores,
+                  planner_stats=entry.record.get("planner_stats"))
+    size = write_data(out / "data" / "episodes" / f"{entry.id}.js", "episode", entry.id, replay)
+    row.update(replay=True, events=event_counts(replay), thumb=thumbnail_path(rows))
+    return row, size
 
 
 def _llm_driven(stats: dict | None) -> float | None:
@@ -149,21 +138,48 @@ def _run_summary(run: Run) -> dict[str, Any]:
             "episodes": len(run.entries)}
 
 
-def build_site(run_dirs: list[Path], out: Path, progress=None) -> SiteSummary:
-    """The board of the given run folders in `out`; `progress(done, total)` is called as episodes are written."""
+def build_site(run_dirs: list[Path], out: Path, progress=None, workers: int = 1) -> SiteSummary:
+    """The board of the given run folders in `out`, the logs read and encoded by `workers` processes;
+    `progress(done, total)` is called as episodes are written."""
     t0 = time.perf_counter()
     runs = read_runs(run_dirs)
     _prepare(out)
-    writer = _Writer(out)
     entries = [e for run in runs for e in run.entries]
-    rows = []
-    for k, entry in enumerate(entries):
-        rows.append(writer.episode(entry))
-        if progress:
-            progress(k + 1, len(entries))
+    maps = {network: _write_map(out, network) for network in sorted({e.network for e in entries})}
+    expert_folders = sorted({e.expert for e in entries if e.expert is not None and e.folder is not None})
+    with _pool(workers) as pool:
+        experts = dict(zip(expert_folders, pool.map(_write_expert, repeat(out), expert_folders)))
+        jobs = pool.map(_write_episode, repeat(out), entries, [maps[e.network][0] for e in entries],
+                        [experts[e.expert][0] if e.expert in experts else None for e in entries], chunksize=4)
+        done = []
+        for row in jobs:
+            done.append(row)
+            if progress:
+                progress(len(done), len(entries))
+    rows = [row for row, _ in done]
     index = {"style": STYLE, "runs": [_run_summary(r) for r in runs], "failures": failure_counts(runs),
              "checks": {check: label for check, (label, _) in CHECKS.items()},
-             "maps": sorted({key for key in writer.maps.values() if key}), "entries": rows}
-    writer.bytes += write_data(out / INDEX, "index", "index", index)
-    size = writer.bytes + sum(p.stat().st_size for p in STATIC.rglob("*") if p.is_file())
+             "maps": sorted({key for key, _ in maps.values() if key}), "entries": rows}
+    size = write_data(out / INDEX, "index", "index", index) + sum(n for _, n in [*maps.values(), *experts.values(),
+                                                                                   *done])
+    size += sum(p.stat().st_size for p in STATIC.rglob("*") if p.is_file())
     return SiteSummary(out, len(runs), len(rows), sum(r["replay"] for r in rows), size, time.perf_counter() - t0)
+
+
+class _InProcess:
+    """The pool interface, run in this process (one worker)."""
+
+    def map(self, fn, *iterables, chunksize: int = 1):
+        return map(fn, *iterables)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+
+def _pool(workers: int):
+    """Worker processes (spawned, as the batch runner's: nothing of this process is inherited), or this one."""
+    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) if workers > 1 \
+        else _InProcess()

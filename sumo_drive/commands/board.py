@@ -5,6 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from sumo_drive.commands.common import count
+
 DEFAULT_PORT = 8000
 
 
@@ -26,6 +28,8 @@ def add_parser(sub) -> None:
     p.add_argument("--serve", action="store_true", help="then serve it on 127.0.0.1 until interrupted")
     p.add_argument("--port", type=_port, default=DEFAULT_PORT,
                    help=f"with --serve: the port (default {DEFAULT_PORT}; 0 picks a free one)")
+    p.add_argument("--workers", type=count("--workers"), default=1,
+                   help="processes that read and encode the episodes (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -51,10 +55,11 @@ def main(args) -> int:
 
 def _build(args, build_site):
     if args.quiet or not sys.stderr.isatty():
-        return build_site(args.run_dirs, args.out)
+        return build_site(args.run_dirs, args.out, workers=args.workers)
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
     with Progress(TextColumn("board"), BarColumn(), MofNCompleteColumn(), console=Console(stderr=True),
                   transient=True) as bar:
         task = bar.add_task("episodes", total=None)
-        return build_site(args.run_dirs, args.out, lambda done, total: bar.update(task, completed=done, total=total))
+        return build_site(args.run_dirs, args.out, lambda done, total: bar.update(task, completed=done, total=total),
+                          args.workers)
