@@ -1,13 +1,13 @@
 """The evaluation board: build time and size of the site for some run folders, and how long its pages take to open
 in headless Chromium (from disk, fresh profile).
 
-    python benchmarks/bench_board.py RUN_DIR [RUN_DIR ...] [--out SITE] [--repeats 3] [--screenshot PNG]
-                                     [--scale-to N]
+    python benchmarks/bench_board.py RUN_DIR [RUN_DIR ...] [--out SITE] [--repeats 3] [--workers N]
+                                     [--screenshot PNG [--screenshot-planner NAME]] [--scale-to N]
 
 Build: `sumo-drive board` in a fresh process (imports included), `--repeats` times, wall clock and CPU time (the
 CPU time says what the build costs when other jobs share the cores). Pages: the overview, the
 scenario table (its thumbnails in view drawn), the comparison, and the scenario page of the lowest-scoring
-closed-loop episode (its first frame drawn), each opened `--repeats` times; the time is from navigation to the page
+closed-loop episode (of --screenshot-planner, when given; its first frame drawn), each opened `--repeats` times; the time is from navigation to the page
 being ready (wall clock, and the main thread's busy time, which other jobs on the machine disturb less).
 `--screenshot` saves that scenario page, played to its first collision or red light if any. `--scale-to N` first
 makes each eval run N episodes long by repeating its episodes under new start times (linked, not copied), to
@@ -37,11 +37,11 @@ READY = {"index.html": "document.querySelectorAll('#failure-counts tbody tr').le
          "scenario.html": "window.boardPlayer !== undefined"}
 
 
-def build(run_dirs: list[str], out: Path) -> tuple[float, float]:
+def build(run_dirs: list[str], out: Path, workers: int) -> tuple[float, float]:
     """(wall seconds, CPU seconds) of one `sumo-drive board` in a fresh process."""
     t0, cpu0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
-    subprocess.run([sys.executable, "-m", "sumo_drive.cli", "board", *run_dirs, "--out", str(out), "--quiet"],
-                   check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([sys.executable, "-m", "sumo_drive.cli", "board", *run_dirs, "--out", str(out), "--quiet",
+                    "--workers", str(workers)], check=True, stdout=subprocess.DEVNULL)
     cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
     return time.perf_counter() - t0, cpu.ru_utime - cpu0.ru_utime + cpu.ru_stime - cpu0.ru_stime
 
@@ -89,9 +89,11 @@ def open_time(browser: Browser, url: str, ready: str) -> tuple[float, float]:
     return time.perf_counter() - t0, task() - busy0
 
 
-def worst_episode(index: dict) -> dict:
-    closed = [e for e in index["entries"] if e["replay"] and e["mode"] != "open" and e["score"] is not None]
-    return min(closed or [e for e in index["entries"] if e["replay"]], key=lambda e: (e["score"] or 0, e["id"]))
+def worst_episode(index: dict, planner: str | None = None) -> dict:
+    """The lowest-scoring closed-loop episode with a replay (of `planner`, when given)."""
+    shown = [e for e in index["entries"] if e["replay"] and (planner is None or e["planner"] == planner)]
+    closed = [e for e in shown if e["mode"] != "open" and e["score"] is not None]
+    return min(closed or shown, key=lambda e: (e["score"] or 0, e["id"]))
 
 
 def main() -> None:
@@ -99,14 +101,16 @@ def main() -> None:
     parser.add_argument("run_dirs", nargs="+")
     parser.add_argument("--out", type=Path, default=Path("/tmp/bench-board"))
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--screenshot", type=Path, default=None)
+    parser.add_argument("--screenshot-planner", default=None, help="the screenshot's episode is of this planner")
     parser.add_argument("--scale-to", type=int, default=None)
     args = parser.parse_args()
     if args.scale_to:
         args.run_dirs = [str(scaled_run(Path(d), args.scale_to, Path(f"/tmp/bench-board-run{k}")))
                          if (Path(d) / "results.jsonl").is_file() else d for k, d in enumerate(args.run_dirs)]
     env_note = f"load average {os.getloadavg()[0]:.1f}"
-    builds = [build(args.run_dirs, args.out) for _ in range(args.repeats)]
+    builds = [build(args.run_dirs, args.out, args.workers) for _ in range(args.repeats)]
     total, files, largest = site_size(args.out)
     index = read_data(args.out / "data" / "index.js")[2]
     replays = sum(e["replay"] for e in index["entries"])
@@ -119,7 +123,7 @@ def main() -> None:
     if executable is None:
         print("no chromium: page times skipped")
         return
-    worst = worst_episode(index)
+    worst = worst_episode(index, args.screenshot_planner)
     pages = {"index.html": "index.html", "scenarios.html": "scenarios.html", "compare.html": "compare.html",
              "scenario.html": f"scenario.html?id={worst['id']}"}
     browser = Browser(executable)
