@@ -2,7 +2,7 @@
 in headless Chromium (from disk, fresh profile).
 
     python benchmarks/bench_board.py RUN_DIR [RUN_DIR ...] [--out SITE] [--repeats 3] [--workers N]
-                                     [--screenshot PNG [--screenshot-planner NAME]] [--scale-to N]
+                                     [--screenshot PNG [--screenshot-planner NAME]] [--scale-to N] [--pages-only]
 
 Build: `sumo-drive board` in a fresh process (imports included), `--repeats` times, wall clock and CPU time (the
 CPU time says what the build costs when other jobs share the cores). Pages: the overview, the
@@ -33,7 +33,7 @@ from tests.browser import Browser, chromium  # noqa: E402
 
 READY = {"index.html": "document.querySelectorAll('#failure-counts tbody tr').length",
          "scenarios.html": "document.querySelectorAll('canvas.thumb[data-drawn]').length",
-         "compare.html": "document.querySelectorAll('#table tbody tr').length",
+         "compare.html": "document.querySelectorAll('#table tbody tr').length || !!document.querySelector('.problem')",
          "scenario.html": "window.boardPlayer !== undefined"}
 
 
@@ -78,11 +78,12 @@ def site_size(out: Path) -> tuple[int, int, int]:
     return sum(sizes), len(sizes), max(sizes)
 
 
-def open_time(browser: Browser, url: str, ready: str) -> tuple[float, float]:
-    """(wall seconds, seconds of work on the page's main thread) from navigation to `ready`."""
+def open_time(browser: Browser, url: str, ready: str, neutral: str) -> tuple[float, float]:
+    """(wall seconds, seconds of work on the page's main thread) from navigation to `ready`; the page before is
+    `neutral`, of the same site, so that both are in one renderer process whose busy time is counted."""
     task = lambda: next(m["value"] for m in browser.send("Performance.getMetrics")["metrics"]  # noqa: E731
                         if m["name"] == "TaskDuration")
-    browser.goto("about:blank")
+    browser.goto(neutral)
     t0, busy0 = time.perf_counter(), task()
     browser.goto(url)
     browser.wait_for(ready, timeout=30)
@@ -105,18 +106,20 @@ def main() -> None:
     parser.add_argument("--screenshot", type=Path, default=None)
     parser.add_argument("--screenshot-planner", default=None, help="the screenshot's episode is of this planner")
     parser.add_argument("--scale-to", type=int, default=None)
+    parser.add_argument("--pages-only", action="store_true", help="time the pages of the site already in --out")
     args = parser.parse_args()
     if args.scale_to:
         args.run_dirs = [str(scaled_run(Path(d), args.scale_to, Path(f"/tmp/bench-board-run{k}")))
                          if (Path(d) / "results.jsonl").is_file() else d for k, d in enumerate(args.run_dirs)]
     env_note = f"load average {os.getloadavg()[0]:.1f}"
-    builds = [build(args.run_dirs, args.out, args.workers) for _ in range(args.repeats)]
+    builds = [build(args.run_dirs, args.out, args.workers) for _ in range(0 if args.pages_only else args.repeats)]
     total, files, largest = site_size(args.out)
     index = read_data(args.out / "data" / "index.js")[2]
     replays = sum(e["replay"] for e in index["entries"])
-    print(f"build (fresh process): median {statistics.median(b[0] for b in builds):.1f} s wall "
-          f"({', '.join(f'{b[0]:.1f}' for b in builds)}), {statistics.median(b[1] for b in builds):.1f} s CPU; "
-          f"{env_note}")
+    if builds:
+        print(f"build (fresh process): median {statistics.median(b[0] for b in builds):.1f} s wall "
+              f"({', '.join(f'{b[0]:.1f}' for b in builds)}), {statistics.median(b[1] for b in builds):.1f} s CPU; "
+              f"{env_note}")
     print(f"site: {total / 1e6:.1f} MB in {files} files, {len(index['entries'])} episodes ({replays} replays), "
           f"{total / max(1, replays) / 1e3:.0f} kB per replay, largest file {largest / 1e3:.0f} kB")
     executable = chromium()
@@ -130,7 +133,8 @@ def main() -> None:
     browser.send("Performance.enable")
     try:
         for name, page in pages.items():
-            times = [open_time(browser, f"file://{args.out.resolve()}/{page}", READY[name])
+            site = f"file://{args.out.resolve()}"
+            times = [open_time(browser, f"{site}/{page}", READY[name], f"{site}/assets/favicon.svg")
                      for _ in range(args.repeats)]
             errors = browser.errors()
             print(f"{name}: median {statistics.median(t[0] for t in times):.2f} s wall "
