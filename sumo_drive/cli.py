@@ -5,12 +5,11 @@ import sys
 
 from agent.config_files import ConfigError
 from sumo_drive.commands import eval as eval_cmd
-from sumo_drive.commands import attach
-from sumo_drive.commands import dataset, init_model, nets, networks, render, run, train
+from sumo_drive.commands import attach, board, dataset, init_model, nets, networks, render, run, train
 from sumo_drive.commands.common import EXIT_USAGE, Parser
 
 COMMANDS = {"run": run, "attach": attach, "nets": nets, "networks": networks, "render": render, "eval": eval_cmd,
-            "dataset": dataset, "init-model": init_model, "train": train}
+            "dataset": dataset, "init-model": init_model, "train": train, "board": board}
 
 
 def build_parser() -> Parser:
