@@ -224,6 +224,56 @@ def project_to_polyline(points: np.ndarray, line: np.ndarray, s_line: np.ndarray
     return s, lateral
 
 
+def extended_polyline(line: np.ndarray, back: float = 20.0, ahead: float = 200.0) -> tuple[np.ndarray, np.ndarray]:
+    """A polyline (N >= 2, 2) extended straight by `back` m before its start and `ahead` m past its end, and its
+    arc lengths measured from the original start (negative behind it)."""
+    line = np.asarray(line, dtype=float)
+    t0, t1 = line[1] - line[0], line[-1] - line[-2]
+    t0, t1 = t0 / max(float(np.linalg.norm(t0)), 1e-9), t1 / max(float(np.linalg.norm(t1)), 1e-9)
+    ext = np.vstack([line[0] - back * t0, line, line[-1] + ahead * t1])
+    return ext, arc_length(ext) - back
+
+
+def smooth_heading(line: np.ndarray, s_line: np.ndarray, s: np.ndarray, window: float = 2.0) -> np.ndarray:
+    """Heading of a polyline at arc lengths s, from the chord between s - window and s + window (kinks between
+    lane shapes do not make it jump)."""
+    a = interpolate_along(line, s_line, np.asarray(s, dtype=float) - window)
+    b = interpolate_along(line, s_line, np.asarray(s, dtype=float) + window)
+    return np.arctan2(b[..., 1] - a[..., 1], b[..., 0] - a[..., 0])
+
+
+def poses_to_path_frame(poses: np.ndarray, line: np.ndarray, s_line: np.ndarray, s_start: float,
+                        reach: float = 30.0) -> np.ndarray:
+    """Box-centre poses (N, 3) along a trajectory -> (N, 2) [arc length s, lateral offset d (left +)] on a
+    polyline. Each pose is projected onto the part of the line between the previous pose's s (from `s_start`)
+    and `reach` m beyond it, so a line that loops back (a U-turn) is followed in order."""
+    out, s_prev = [], float(s_start)
+    for x, y, _ in np.asarray(poses, dtype=float):
+        lo = max(int(np.searchsorted(s_line, s_prev - 2.0, side="right")) - 1, 0)
+        hi = min(max(int(np.searchsorted(s_line, s_prev + reach)) + 1, lo + 2), len(line))
+        s, d = project_to_polyline(np.array([[x, y]]), line[lo:hi], s_line[lo:hi])
+        s_prev = float(s[0])
+        out.append((s_prev, float(d[0])))
+    return np.array(out).reshape(-1, 2)
+
+
+def path_frame_to_poses(sd: np.ndarray, line: np.ndarray, s_line: np.ndarray, s_start: float,
+                        d_start: float, max_slope: float = 0.5) -> np.ndarray:
+    """(N, 2) [s, d] points along a polyline -> (N, 3) box-centre poses: the point d m left of the line at s,
+    headed along the line plus the slope of d over s (central differences from (s_start, d_start); a slope over
+    less than 1 m of travel counts as none, and slopes are clipped to +-max_slope)."""
+    sd = np.asarray(sd, dtype=float).reshape(-1, 2)
+    s, d = sd[:, 0], sd[:, 1]
+    centre = interpolate_along(line, s_line, s)[:, :2]
+    heading = smooth_heading(line, s_line, s)
+    xy = centre + d[:, None] * np.stack([-np.sin(heading), np.cos(heading)], axis=1)
+    s_all, d_all = np.concatenate([[s_start], s, s[-1:]]), np.concatenate([[d_start], d, d[-1:]])
+    ds, dd = s_all[2:] - s_all[:-2], d_all[2:] - d_all[:-2]
+    slope = np.where(ds > 1.0, dd / np.maximum(ds, 1e-9), 0.0)
+    yaw = wrap_angle(heading + np.arctan(np.clip(slope, -max_slope, max_slope)))
+    return np.concatenate([xy, yaw[:, None]], axis=1)
+
+
 def segments_intersect(p1, p2, q1, q2) -> bool:
     """Whether segment p1-p2 crosses or touches segment q1-q2 (2-D points)."""
     def orient(a, b, c) -> float:

@@ -27,6 +27,7 @@ class Lane:
     internal: bool
     drivable: bool  # passenger cars may use it
     successors: tuple[str, ...]  # lanes reached by its links (for a normal lane: the via lane if any, else the target)
+    crossing: bool = False  # a pedestrian crossing (an internal lane across a road)
 
     @property
     def length(self) -> float:
@@ -70,6 +71,9 @@ class RoadMap:
         self._normal_ids = [i for i, _ in normal]
         self._normal_tree = STRtree([p for _, p in normal])
         self._normal_polys = [p for _, p in normal]
+        self._crossing_ids = [ln.id for ln in lanes.values() if ln.crossing and len(ln.shape) >= 2]
+        self._crossing_tree = STRtree([shapely.LineString(lanes[i].shape) for i in self._crossing_ids])
+        self._crossings_cache: dict[tuple[str, ...], list[tuple[float, str]]] = {}
 
     @staticmethod
     def lane_polygon(lane: Lane):
@@ -162,6 +166,26 @@ class RoadMap:
             if link is not None:
                 end_s = seq.lane_start_s[i] + self.lanes[a].length
                 out.append((float(end_s), link[0], link[1]))
+        return out
+
+    def crossings_on(self, seq: LaneSequence) -> list[tuple[float, str]]:
+        """(s where the sequence's centreline meets the crossing's, crossing lane id) for each pedestrian crossing
+        over a lane sequence, in order along it."""
+        if not self._crossing_ids or len(seq.points) < 2:
+            return []
+        cached = self._crossings_cache.get(seq.lane_ids)
+        if cached is not None:
+            return cached
+        path = shapely.LineString(seq.points)
+        out = []
+        for i in self._crossing_tree.query(path, predicate="intersects"):
+            lane_id = self._crossing_ids[i]
+            hit = shapely.intersection(path, shapely.LineString(self.lanes[lane_id].shape))
+            points = shapely.get_coordinates(hit)
+            if len(points):
+                s, _ = geometry.project_to_polyline(points[:1], seq.points, seq.s)
+                out.append((float(s[0]), lane_id))
+        self._crossings_cache[seq.lane_ids] = out = sorted(out)
         return out
 
     def stop_line_segment(self, lane_id: str) -> tuple[tuple[float, float], tuple[float, float]]:

@@ -10,7 +10,7 @@ import shapely
 from agent import geometry
 from agent.roadmap import LaneSequence, RoadMap
 from agent.sim import EgoReading, RawNeighbor, signal_state
-from agent.types import (HISTORY_TIMES, AgentState, EgoState, Pose, RoutePath, Scene, StopLine,
+from agent.types import (HISTORY_TIMES, AgentState, Crossing, EgoState, Pose, RoutePath, Scene, StopLine,
                          StopLineCrossingCandidate, TrafficLight)
 
 PATH_SPACING = 1.0  # m between RoutePath points
@@ -156,7 +156,7 @@ class SceneBuilder:
 
     # ------------------------------------------------------------ Scene (planner input)
     def build(self, time: float, ego: EgoReading, track: EgoTrack, neighbors: list[RawNeighbor],
-              tracker: RouteTracker, next_signal: tuple[str, int, float, str] | None,
+              tracker: RouteTracker, next_signal: tuple[str, int, float, str, float, str] | None,
               signal_states: dict[str, str]) -> Scene:
         origin = (ego.x, ego.y, ego.yaw)
         horizon = self.path_horizon(tracker)
@@ -177,7 +177,8 @@ class SceneBuilder:
                          width=ego.width, history=track.history()),
             agents=self._agents(neighbors, origin),
             traffic_light=None if next_signal is None else TrafficLight(
-                tls_id=next_signal[0], link_index=next_signal[1], distance=next_signal[2], state=next_signal[3]),
+                tls_id=next_signal[0], link_index=next_signal[1], distance=next_signal[2], state=next_signal[3],
+                switch_in=next_signal[4], next_state=next_signal[5]),
             speed_limit=tracker.limit_or_default(),
             lane_centerline=centerline,
             lane_boundaries=self._boundaries(paths),
@@ -236,12 +237,16 @@ class SceneBuilder:
             rel = s_line - s0
             if rel > 0.5 * ego_length - 0.2 and rel < end - s0 + 1.0 and tls in signal_states:
                 stop_lines.append(StopLine(rel, tls, index, signal_state(signal_states[tls][index])))
+        crossings = tuple(
+            Crossing(s_cross - s0, self.roadmap.lanes[lane_id].width,
+                     geometry.to_frame(self.roadmap.lanes[lane_id].shape, origin))
+            for s_cross, lane_id in self.roadmap.crossings_on(seq) if -ego_length < s_cross - s0 < end - s0)
         passed = {seq.lane_ids[k] for k in range(int(lane_k[0]))}
         return RoutePath(
             points=geometry.to_frame(world, origin), s=s_world - s0,
             speed_limit=limits, width=np.array([ln.width for ln in lanes]),
             lane_ids=tuple(lid for lid in seq.lane_ids if lid not in passed), lane_offset=offset,
-            dead_end=seq.dead_end, stop_lines=tuple(stop_lines))
+            dead_end=seq.dead_end, stop_lines=tuple(stop_lines), crossings=crossings)
 
     @staticmethod
     def _boundaries(paths: list[RoutePath]) -> tuple[np.ndarray, ...]:

@@ -5,6 +5,8 @@ positions are converted here, through agent.geometry.
 """
 from __future__ import annotations
 
+import math
+import re
 import shutil
 import tempfile
 from dataclasses import dataclass
@@ -21,6 +23,7 @@ EGO_ID = "ego"
 INSTANT_LATERAL_SPEED = 1000.0  # m/s: SUMO's lateral speed limit for the ego once the planner drives it
 EGO_TYPE = "ego_type"
 EGO_ROUTE = "ego_route"
+_CROSSING_EDGE = re.compile(r"^:.+_c\d+$")  # SUMO's internal edges of pedestrian crossings (':J_c0')
 CONTEXT_RADIUS = 60.0  # m around the ego in which neighbours are read every step
 
 # Options that keep SUMO from hiding what the monitors measure (see the project's SUMO notes).
@@ -193,6 +196,7 @@ class Simulation:
         self._type_sizes: dict[str, tuple[float, float]] = {}
         self._replayed: set[str] = set()
         self._replayed_persons: dict[str, str] = {}  # id -> the edge it was added on
+        self._programs: dict[tuple[str, str], list[tuple[float, str]]] = {}  # (tls, programme) -> phases
         self.roadmap = self._read_roadmap()
 
     # ------------------------------------------------------------ lifecycle
@@ -242,7 +246,8 @@ class Simulation:
                 id=lane_id, edge_id=edge_id, index=int(lane_id.rsplit("_", 1)[-1]) if "_" in lane_id else 0,
                 shape=np.asarray(lane_api.getShape(lane_id), dtype=float), width=float(lane_api.getWidth(lane_id)),
                 speed_limit=float(lane_api.getMaxSpeed(lane_id)), internal=edge_id.startswith(":"),
-                drivable=drivable, successors=successors)
+                drivable=drivable, successors=successors,
+                crossing=bool(_CROSSING_EDGE.match(edge_id)) and tuple(allowed) == ("pedestrian",))
         junctions = [np.asarray(self._sim.junction.getShape(j), dtype=float)
                      for j in self._sim.junction.getIDList() if not j.startswith(":")]
         controlled: dict[tuple[str, str], tuple[str, int]] = {}
@@ -321,13 +326,39 @@ class Simulation:
         except Exception:
             pass  # SUMO refuses while the ego is mapped onto a foe lane inside a junction; retried next step
 
-    def next_signal(self) -> tuple[str, int, float, str] | None:
-        """(tls id, link index, distance from the front bumper to the stop line, state) of the next signal."""
+    def next_signal(self) -> tuple[str, int, float, str, float, str] | None:
+        """(tls id, link index, distance from the front bumper to the stop line, state, s until that state
+        changes, the state it changes to) of the next signal on the ego's route."""
         tls = self._sim.vehicle.getNextTLS(EGO_ID)
         if not tls:
             return None
         tls_id, index, dist, char = tls[0]
-        return tls_id, int(index), float(dist), signal_state(char)
+        return (tls_id, int(index), float(dist), signal_state(char), *self.signal_switch(tls_id, int(index)))
+
+    def signal_switch(self, tls_id: str, link_index: int) -> tuple[float, str]:
+        """(s until the link's state next changes, the state it changes to) from the signal's programme: the
+        current phase's remaining time plus the durations of the following phases that keep the link's state.
+        (inf, '') when the programme never changes it within one cycle."""
+        tl = self._sim.trafficlight
+        now = self.time
+        program = tl.getProgram(tls_id)
+        phases = self._programs.get((tls_id, program))
+        if phases is None:
+            logic = next((lg for lg in tl.getAllProgramLogics(tls_id) if lg.programID == program), None)
+            phases = [] if logic is None else [(float(p.duration), p.state) for p in logic.phases]
+            self._programs[(tls_id, program)] = phases
+        if not phases or link_index >= len(phases[0][1]):
+            return math.inf, ""
+        k = int(tl.getPhase(tls_id))
+        state = signal_state(phases[k][1][link_index])
+        wait = max(float(tl.getNextSwitch(tls_id)) - now, 0.0)
+        for step in range(1, len(phases) + 1):
+            duration, chars = phases[(k + step) % len(phases)]
+            nxt = signal_state(chars[link_index])
+            if nxt != state:
+                return wait, nxt
+            wait += duration
+        return math.inf, ""
 
     def signal_states(self, tls_ids) -> dict[str, str]:
         """Raw state strings (one char per link) of the given signals."""

@@ -69,6 +69,8 @@ class TrafficLight:
     link_index: int
     state: str  # 'red', 'yellow', 'green' or 'off'
     distance: float  # from the ego's front bumper to the stop line along the route (m)
+    switch_in: float = float("inf")  # s until the link's state next changes (inf: unknown or never)
+    next_state: str = ""  # the state it changes to ('' when unknown)
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,6 +81,15 @@ class StopLine:
     tls_id: str
     link_index: int
     state: str  # 'red', 'yellow', 'green' or 'off'
+
+
+@dataclass(frozen=True, slots=True)
+class Crossing:
+    """A pedestrian crossing over a RoutePath: where the path meets its walking line, and the line itself."""
+
+    s: float  # arc length on the path (m) where the path crosses the crossing's centreline
+    width: float  # m, the crossing's width (along the path)
+    line: np.ndarray  # (N, 2) the crossing's centreline in the ego frame
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,6 +109,7 @@ class RoutePath:
     lane_offset: int
     dead_end: bool
     stop_lines: tuple[StopLine, ...]
+    crossings: tuple[Crossing, ...] = ()
 
     @property
     def length(self) -> float:

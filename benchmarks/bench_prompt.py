@@ -51,7 +51,7 @@ def main() -> None:
                 render_ms.append(1e3 * (t1 - t0))
                 if future is not None:
                     t2 = time.perf_counter()
-                    render_output(label_chain(scene, objects, future, settings), future, settings)
+                    render_output(label_chain(scene, objects, future, settings), future, settings, scene=scene)
                     label_ms.append(1e3 * (time.perf_counter() - t2))
         print(f"{name}: {len(frames)} scenes x {args.repeats}; render input median {np.median(render_ms):.3f} ms "
               f"(p95 {np.percentile(render_ms, 95):.3f}); label chain + render output median "

@@ -137,10 +137,10 @@ def scenario_tags(scene: Scene, chain: Chain, objects) -> list[str]:
     tags = []
     if scene.ego.speed < 0.5:
         tags.append("stopped")
-        if chain.light == "red" and chain.final == "keep_in_place":
+        if chain.light.startswith("red") and chain.final == "keep_in_place":
             tags.append("waiting_at_red")
     if chain.light != "unknown":
-        tags.append(f"signal_{chain.light}")
+        tags.append(f"signal_{chain.light.split('_')[0]}")
     if chain.preliminary != "straight":
         tags.append("curve_ahead")
     if "lane_change" in chain.final:
@@ -172,7 +172,7 @@ def _record(scene: Scene, future: np.ndarray, previous: np.ndarray | None, setti
     return {
         "instruction": settings.instruction(),
         "input": render_input(scene, objects, settings, previous),
-        "output": render_output(chain if options.chain else None, future, settings, options.steps),
+        "output": render_output(chain if options.chain else None, future, settings, options.steps, scene),
         "meta": {**meta, "time": round(scene.time, 2), "final_action": chain.final,
                  "tags": scenario_tags(scene, chain, objects)},
     }

@@ -16,6 +16,8 @@ import numpy as np
 
 from agent import geometry
 from agent.instruct.objects import RenderedObject, select_objects
+from agent.instruct.route_frame import poses_to_route, reference_of
+from agent.instruct.rules_ahead import must_brake_for_limit
 from agent.instruct.settings import KEEP_IN_PLACE, WHERE_COUNT, PromptSettings
 from agent.types import PLAN_STEP, Scene
 
@@ -99,20 +101,30 @@ def collision_notes(scene: Scene, objects: list[RenderedObject], settings: Promp
 
 # ---------------------------------------------------------------- step 3
 def light_state(scene: Scene, settings: PromptSettings) -> str:
+    """The next signal's state; with the prompts' `red_ending` / `green_ending` phrases, a red about to turn green
+    or a green about to end (within `rules.signal_soon`) is told apart."""
     tl = scene.traffic_light
     if tl is None or tl.state not in ("green", "yellow", "red") or not tl.distance <= settings.rules.light_range:
         return "unknown"
+    if "red_ending" in settings.vocabulary["light"] and tl.switch_in <= settings.rules.signal_soon:
+        if tl.state == "red" and tl.next_state == "green":
+            return "red_ending"
+        if tl.state == "green" and tl.next_state in ("yellow", "red"):
+            return "green_ending"
     return tl.state
 
 
 def speed_limit_state(scene: Scene, settings: PromptSettings) -> str:
-    """exceeded / approaching (within the margin under the allowed speed) / safe / none."""
+    """exceeded / approaching (within the margin under the allowed speed) / safe / none; with the prompts'
+    `lower_ahead` phrase, a lower limit ahead that needs braking now comes before approaching and safe."""
     limit = scene.speed_limit
     if not (math.isfinite(limit) and limit > 0):
         return "none"
     allowed = settings.rules.speed_limit_fraction * limit
     if scene.ego.speed > allowed:
         return "exceeded"
+    if "lower_ahead" in settings.vocabulary["speed_limit"] and must_brake_for_limit(scene, settings.rules):
+        return "lower_ahead"
     return "approaching" if scene.ego.speed >= allowed - settings.rules.approaching_margin else "safe"
 
 
@@ -151,7 +163,10 @@ def final_action(scene: Scene, future: np.ndarray, settings: PromptSettings) -> 
 def _direction(scene: Scene, future: np.ndarray, settings: PromptSettings) -> str:
     r = settings.rules
     heading = float(np.unwrap(np.concatenate([[0.0], np.asarray(future)[:, 2]]))[-1])
-    side = _lane_change_side(scene, future, r.lane_change_offset)
+    if settings.trajectory_format == "route":  # the same rule as the parser's check of the offsets
+        side = _route_lane_change_side(scene, future, settings)
+    else:
+        side = _lane_change_side(scene, future, r.lane_change_offset)
     turn = _turn_class(heading, r.turn_heading, r.u_turn_heading)
     return side if side is not None and turn == "straight" else turn
 
@@ -165,6 +180,16 @@ def _lane_change_side(scene: Scene, future: np.ndarray, offset: float) -> str | 
     if not 0.0 < float(s[0]) < path.length - 1.0 or abs(float(lateral[0])) < offset:
         return None
     return "lane_change_left" if lateral[0] > 0 else "lane_change_right"
+
+
+def _route_lane_change_side(scene: Scene, future: np.ndarray, settings: PromptSettings) -> str | None:
+    """Whether the future's last offset, as written, is at least `rules.lane_change_offset` beside the reference
+    of a route-relative trajectory."""
+    written = poses_to_route(np.asarray(future), reference_of(scene), settings.precision.trajectory_position)
+    end = float(written[-1, 1])
+    if abs(end) < settings.rules.lane_change_offset:
+        return None
+    return "lane_change_left" if end > 0 else "lane_change_right"
 
 
 # ---------------------------------------------------------------- the chain

@@ -1,9 +1,13 @@
 """LLM text -> chain steps and 16 poses. Never raises on any text: the result says what was wrong.
 
 The trajectory is read from the text after the last `Trajectory:` marker, as [x, y, yaw] groups of plain decimal
-numbers (no `eval`; with `trajectory_format: steps` each group is the move from the pose before); it is rejected
-for a missing marker, a wrong count, a non-number, NaN/inf, or a jump no car can make (rules.max_step metres or rules.max_yaw_step radians in one 0.5 s step). Chain lines are matched against
-the output templates and the vocabulary; a step that does not read back is None.
+numbers (no `eval`; with `trajectory_format: steps` each group is the move from the pose before; with `route`
+each is [progress, offset] along the scene's route path, agent.instruct.route_frame); it is rejected for a missing
+marker, a wrong count, a non-number, NaN/inf, or a jump no car can make (rules.max_step metres or
+rules.max_yaw_step radians in one 0.5 s step; in the route format rules.max_offset from the path and
+rules.max_offset_step sideways per step). Chain lines are matched against the output templates and the
+vocabulary; a step that does not read back is None. In the route format the chain's lane decision must agree
+with the offsets (`agreement`).
 """
 from __future__ import annotations
 
@@ -17,8 +21,11 @@ import numpy as np
 
 from agent.geometry import steps_to_poses, wrap_angle
 from agent.instruct.chain import Chain, CollisionNote
-from agent.instruct.settings import FINAL_ACTIONS, PromptSettings
-from agent.types import PLAN_POSES
+from agent.instruct.route_frame import STRAIGHT_AHEAD, reference_along, reference_of, route_to_poses
+from agent.instruct.settings import FINAL_ACTIONS, KEEP_IN_PLACE, PromptSettings
+from agent.types import PLAN_POSES, Scene
+
+REVERSE_TOLERANCE = 0.5  # m: a route step may go back this little (rounding), no more
 
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 _NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
@@ -34,10 +41,13 @@ class ParseResult:
     reason: str
     poses: np.ndarray | None
     chain: Chain | None
+    agreement: str = "ok"  # route format: 'ok' or how the chain's lane decision and the offsets disagree
+    route: np.ndarray | None = None  # route format: the (16, 2) [progress, offset] steps as written
 
 
-def parse_output(text: str, settings: PromptSettings) -> ParseResult:
-    """Read a response. `text` may be anything; a non-string is reported, not raised."""
+def parse_output(text: str, settings: PromptSettings, scene: Scene | None = None) -> ParseResult:
+    """Read a response. `text` may be anything; a non-string is reported, not raised. A route-relative
+    trajectory becomes poses along `scene`'s route path (without a scene: along a straight line ahead)."""
     if not isinstance(text, str):
         return ParseResult(False, f"expected text, got {type(text).__name__}", None, None)
     marker = settings.output["trajectory"]
@@ -45,12 +55,18 @@ def parse_output(text: str, settings: PromptSettings) -> ParseResult:
     chain = parse_chain(text if cut < 0 else text[:cut], settings)
     if cut < 0:
         return ParseResult(False, f"no '{marker}' in the output", None, chain)
-    poses, reason = parse_trajectory(text[cut + len(marker):], settings)
-    return ParseResult(poses is not None, reason, poses, chain)
+    if settings.trajectory_format != "route":
+        poses, reason = parse_trajectory(text[cut + len(marker):], settings)
+        return ParseResult(poses is not None, reason, poses, chain)
+    ref = reference_of(scene) if scene is not None else reference_along(STRAIGHT_AHEAD)
+    steps, reason = parse_route_steps(text[cut + len(marker):], settings, ref.d_ego)
+    if steps is None:
+        return ParseResult(False, reason, None, chain)
+    return ParseResult(True, "ok", route_to_poses(steps, ref), chain, lane_agreement(chain, steps, settings), steps)
 
 
-def parse_trajectory(text: str, settings: PromptSettings) -> tuple[np.ndarray | None, str]:
-    """(poses, 'ok') or (None, reason) for the text after the marker."""
+def _groups(text: str, width: int, names: str) -> tuple[np.ndarray | None, str]:
+    """The PLAN_POSES groups of `width` plain numbers up to the first ']]', or (None, reason)."""
     end = text.find("]]")
     body = text[:end + 2] if end >= 0 else text
     groups = _GROUP.findall(body)
@@ -59,17 +75,64 @@ def parse_trajectory(text: str, settings: PromptSettings) -> tuple[np.ndarray | 
     values = []
     for k, group in enumerate(groups):
         items = [item.strip() for item in group.split(",")]
-        if len(items) != 3:
-            return None, f"pose {k + 1} has {len(items)} values, expected 3 [x, y, yaw]"
+        if len(items) != width:
+            return None, f"pose {k + 1} has {len(items)} values, expected {width} {names}"
         for item in items:
             if _NON_FINITE.fullmatch(item):
                 return None, f"NaN or infinite value in pose {k + 1}"
             if not _NUMBER.fullmatch(item):
                 return None, f"non-number '{item[:20]}' in pose {k + 1}"
         values.append([float(item) for item in items])
-    poses = np.array(values)
-    if not np.isfinite(poses).all():
+    out = np.array(values)
+    if not np.isfinite(out).all():
         return None, "NaN or infinite value (a number out of range)"
+    return out, "ok"
+
+
+def parse_route_steps(text: str, settings: PromptSettings, d_start: float = 0.0) -> tuple[np.ndarray | None, str]:
+    """([progress, offset] steps (16, 2), 'ok') or (None, reason) for the text after the marker; `d_start` is the
+    ego's offset now (the first step's sideways move is measured from it)."""
+    steps, reason = _groups(text, 2, "[progress, offset]")
+    if steps is None:
+        return None, reason
+    r = settings.rules
+    k = int(np.argmax(steps[:, 0]))
+    if steps[k, 0] > r.max_step:
+        return None, f"progress of {steps[k, 0]:.1f} m in step {k + 1} (at most {r.max_step:g} m per step)"
+    k = int(np.argmin(steps[:, 0]))
+    if steps[k, 0] < -REVERSE_TOLERANCE:
+        return None, f"progress of {steps[k, 0]:.1f} m in step {k + 1} (backwards)"
+    k = int(np.argmax(np.abs(steps[:, 1])))
+    if abs(steps[k, 1]) > r.max_offset:
+        return None, f"offset of {steps[k, 1]:.1f} m in step {k + 1} (at most {r.max_offset:g} m from the path)"
+    sideways = np.abs(np.diff(np.concatenate([[d_start], steps[:, 1]])))
+    k = int(np.argmax(sideways))
+    if sideways[k] > r.max_offset_step:
+        return None, f"sideways jump of {sideways[k]:.1f} m into step {k + 1} (at most {r.max_offset_step:g} m)"
+    return steps, "ok"
+
+
+def lane_agreement(chain: Chain | None, steps: np.ndarray, settings: PromptSettings) -> str:
+    """'ok', or how the chain's final lane decision and the route offsets disagree: a lane change must end at
+    least rules.lane_change_offset toward that side, and 'go straight' must end within it of the lane centre."""
+    final = chain.final if chain is not None else None
+    if final is None or final == KEEP_IN_PLACE:
+        return "ok"
+    end, limit = float(steps[-1, 1]), settings.rules.lane_change_offset
+    if final.endswith("lane_change_left") and end < limit:
+        return f"the chain changes lane to the left but the trajectory ends {end:.1f} m from the lane centre"
+    if final.endswith("lane_change_right") and end > -limit:
+        return f"the chain changes lane to the right but the trajectory ends {end:.1f} m from the lane centre"
+    if final.endswith("straight") and abs(end) >= limit:
+        return f"the chain keeps its lane but the trajectory ends {end:.1f} m from the lane centre"
+    return "ok"
+
+
+def parse_trajectory(text: str, settings: PromptSettings) -> tuple[np.ndarray | None, str]:
+    """(poses, 'ok') or (None, reason) for the text after the marker (formats poses and steps)."""
+    poses, reason = _groups(text, 3, "[x, y, yaw]")
+    if poses is None:
+        return None, reason
     if settings.trajectory_format == "steps":
         if np.abs(poses).max() > 1e6:
             return None, "a step of more than 1e6 (a number out of range)"

@@ -12,6 +12,8 @@ import numpy as np
 from agent import geometry
 from agent.instruct.chain import CENTERLINE_LENGTH, Chain
 from agent.instruct.objects import RenderedObject, leader_of
+from agent.instruct.route_frame import poses_to_route, reference_of
+from agent.instruct.rules_ahead import crossing_ahead, cyclists_beside, lane_facts, limit_change_ahead
 from agent.instruct.settings import PromptSettings
 from agent.types import Scene
 
@@ -49,9 +51,14 @@ def _resampled(line: np.ndarray, n: int, length: float | None = None) -> np.ndar
     return np.stack([np.interp(t, s, line[:, 0]), np.interp(t, s, line[:, 1])], axis=1)
 
 
-def render_trajectory(poses: np.ndarray, settings: PromptSettings) -> str:
-    """Ego-frame poses as the prompts file writes them (`trajectory_format`: poses, or steps between them)."""
+def render_trajectory(poses: np.ndarray, settings: PromptSettings, scene: Scene | None = None) -> str:
+    """Ego-frame poses as the prompts file writes them (`trajectory_format`: poses, steps between them, or
+    [progress, offset] steps along the scene's route path, which needs the scene)."""
     p = settings.precision
+    if settings.trajectory_format == "route":
+        if scene is None:
+            raise ValueError("a route-relative trajectory is written along a scene's route path: pass the scene")
+        return fmt_rows(poses_to_route(poses, reference_of(scene), p.trajectory_position), p.trajectory_position)
     if settings.trajectory_format == "steps":
         poses = geometry.poses_to_steps(poses, (p.trajectory_position, p.trajectory_yaw))
     return fmt_rows(poses, [p.trajectory_position, p.trajectory_position, p.trajectory_yaw])
@@ -68,20 +75,33 @@ def render_input(scene: Scene, objects: list[RenderedObject], settings: PromptSe
                              speed=fmt(ego.speed, p.speed), accel=fmt(ego.accel, p.accel)),
              t["history"].format(poses=fmt_rows([(h.x, h.y, h.yaw) for h in ego.history], pose_nd))]
     if previous_plan is not None:
-        lines.append(t["previous_plan"].format(poses=render_trajectory(previous_plan, settings)))
-    tl = scene.traffic_light
-    if tl is not None and tl.state in ("green", "yellow", "red") and tl.distance <= settings.rules.light_range:
-        lines.append(t["traffic_light"].format(state=tl.state, distance=fmt(max(tl.distance, 0.0), p.distance)))
+        lines.append(t["previous_plan"].format(poses=render_trajectory(previous_plan, settings, scene)))
+    tl, r = scene.traffic_light, settings.rules
+    if tl is not None and tl.state in ("green", "yellow", "red") and tl.distance <= r.light_range:
+        lines.append(t["traffic_light"].format(state=tl.state, distance=fmt(max(tl.distance, 0.0), p.distance),
+                                               next=tl.next_state or tl.state,
+                                               time=fmt(min(tl.switch_in, r.max_signal_time), p.distance)))
     else:
-        lines.append(t["no_traffic_light"].format(range=f"{settings.rules.light_range:g}"))
+        lines.append(t["no_traffic_light"].format(range=f"{r.light_range:g}"))
     if math.isfinite(scene.speed_limit) and scene.speed_limit > 0:
         lines.append(t["speed_limit"].format(limit=fmt(scene.speed_limit, p.speed)))
     else:
         lines.append(t["no_speed_limit"])
+    if "limit_ahead" in t:
+        change = limit_change_ahead(scene, r)
+        lines.append(t["no_limit_ahead"].format(range=f"{r.limit_range:g}") if change is None else
+                     t["limit_ahead"].format(limit=fmt(change.limit, p.speed), distance=fmt(change.distance,
+                                                                                             p.distance)))
     centre = _resampled(scene.lane_centerline, lay.centerline_points, CENTERLINE_LENGTH)
     lines.append(t["centerline"].format(points=fmt_rows(centre, p.position)))
     bounds = [_resampled(b, lay.boundary_points) for b in scene.lane_boundaries[:lay.max_boundaries] if len(b) >= 2]
     lines.append(t["boundaries"].format(lines=fmt_rows_of_rows(bounds, p.position)))
+    if "lane" in t:
+        lane = lane_facts(scene, r)
+        lines.append(t["lane"].format(
+            width=fmt(lane.width if lane else 0.0, p.distance), offset=fmt(lane.offset if lane else 0.0, p.distance),
+            left=lane.left if lane else 0, right=lane.right if lane else 0,
+            length=fmt(lane.length if lane else 0.0, p.distance)))
     if objects:
         lines.append(t["objects"].format(count=len(objects), radius=f"{lay.radius:g}"))
         for o in objects:
@@ -95,7 +115,23 @@ def render_input(scene: Scene, objects: list[RenderedObject], settings: PromptSe
         lines.append(t["no_objects"].format(radius=f"{lay.radius:g}"))
     if "leader" in t:
         lines.append(_leader_line(scene, objects, settings))
-    return "\n".join(lines)
+    if "crossing" in t:
+        crossing = crossing_ahead(scene, r)
+        lines.append(t["no_crossing"].format(range=f"{r.crossing_range:g}") if crossing is None else
+                     t["crossing"].format(distance=fmt(crossing.distance, p.distance), count=crossing.pedestrians))
+    if "cyclists" in t:
+        lines.append(_cyclists_line(scene, objects, settings))
+    return "\n".join(line for line in lines if line)
+
+
+def _cyclists_line(scene: Scene, objects: list[RenderedObject], settings: PromptSettings) -> str:
+    near = cyclists_beside(scene, objects, settings.rules)
+    if not near:
+        return settings.input["no_cyclists"]
+    p, t = settings.precision, settings.input
+    items = [t["cyclist"].format(category=settings.vocabulary["category"][c.object.category], index=c.object.index,
+                                 distance=fmt(c.along, p.distance), offset=fmt(c.offset, p.distance)) for c in near]
+    return t["cyclists"].format(objects="; ".join(items))
 
 
 def _leader_line(scene: Scene, objects: list[RenderedObject], settings: PromptSettings) -> str:
@@ -134,8 +170,9 @@ def render_chain(chain: Chain, settings: PromptSettings, steps: tuple[int, ...] 
 
 
 def render_output(chain: Chain | None, poses: np.ndarray, settings: PromptSettings,
-                  steps: tuple[int, ...] = ALL_STEPS) -> str:
-    """The response: chain steps (none with chain None or no steps), `Trajectory:` and the 16 poses."""
+                  steps: tuple[int, ...] = ALL_STEPS, scene: Scene | None = None) -> str:
+    """The response: chain steps (none with chain None or no steps), `Trajectory:` and the 16 poses (the scene
+    they answer is needed for a route-relative trajectory)."""
     head = render_chain(chain, settings, steps) if chain is not None and steps else ""
-    tail = f"{settings.output['trajectory']}\n{render_trajectory(poses, settings)}"
+    tail = f"{settings.output['trajectory']}\n{render_trajectory(poses, settings, scene)}"
     return f"{head}\n{tail}" if head else tail

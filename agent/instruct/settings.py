@@ -4,6 +4,7 @@ A malformed file raises ConfigError with one line naming the file and the key.
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import string
 from dataclasses import dataclass
@@ -25,12 +26,21 @@ FINAL_ACTIONS = (KEEP_IN_PLACE,) + tuple(f"{s}_{d}" for s in SPEEDS for d in DIR
 # fields each template may use (and must, for the output lines the parser reads back)
 _INPUT_FIELDS = {
     "ego": {"box", "speed", "accel"}, "history": {"poses"}, "previous_plan": {"poses"},
-    "traffic_light": {"state", "distance"}, "no_traffic_light": {"range"}, "speed_limit": {"limit"},
+    "traffic_light": {"state", "distance", "next", "time"}, "no_traffic_light": {"range"}, "speed_limit": {"limit"},
     "no_speed_limit": set(), "centerline": {"points"}, "boundaries": {"lines"}, "objects": {"count", "radius"},
     "object": {"category", "index", "box", "pose", "velocity", "prediction"}, "no_objects": {"radius"},
 }
-# optional input lines, both or neither: the object in the ego's way along its route (agent.instruct.objects)
-_LEADER_FIELDS = {"leader": {"category", "index", "gap", "closing", "ttc"}, "no_leader": set()}
+# optional input lines, each group all or none: the object in the ego's way along its route
+# (agent.instruct.objects), the ego's lane, the next speed-limit change on the route, the next pedestrian crossing
+# on it, and the cyclists in or beside the ego's lane (agent.instruct.rules_ahead); an empty template leaves its
+# line out
+_OPTIONAL_INPUT_GROUPS = (
+    {"leader": {"category", "index", "gap", "closing", "ttc"}, "no_leader": set()},
+    {"lane": {"width", "offset", "left", "right", "length"}},
+    {"limit_ahead": {"limit", "distance"}, "no_limit_ahead": {"range"}},
+    {"crossing": {"distance", "count"}, "no_crossing": {"range"}},
+    {"cyclists": {"objects"}, "cyclist": {"category", "index", "distance", "offset"}, "no_cyclists": set()},
+)
 _OUTPUT_FIELDS = {
     "preliminary": {"action"}, "collisions": {"objects"},
     "collision_object": {"category", "index", "where", "distance", "level"}, "collision_separator": set(),
@@ -43,11 +53,14 @@ _VOCAB_KEYS = {
     "lane": ("inside", "left", "right", "left_changing", "right_changing"), "level": ("caution", "critical"),
     "category": ("vehicle", "truck", "bus", "bicycle", "pedestrian"),
 }
+# phrases a prompts file may add (each group all or none): a light about to switch, a lower limit to brake for
+_OPTIONAL_VOCAB_KEYS = {"light": ("red_ending", "green_ending"), "speed_limit": ("lower_ahead",)}
 WHERE_COUNT = 8  # sectors of 45 degrees counter-clockwise from front
 # how the 16 output poses are written: "poses" = [x, y, yaw] in the ego frame (the paper's way); "steps" = each
 # pose as the move from the one before, in that pose's own frame [forward, left, turn] (constant speed and
 # curvature repeat one row, which a small model learns far sooner than growing coordinates)
-TRAJECTORY_FORMATS = ("poses", "steps")
+# "route" = each step as [progress along the route path, lateral offset from its centre] (agent.instruct.route_frame)
+TRAJECTORY_FORMATS = ("poses", "steps", "route")
 _INSTRUCTION_FIELDS = {"preliminary_actions", "warning_distance", "critical_distance", "speed_limit_percent",
                        "approaching_margin", "final_actions"}
 
@@ -71,6 +84,18 @@ class Rules:
     light_range: float
     max_step: float
     max_yaw_step: float
+    # optional in a prompts file (older files do not have them)
+    max_offset: float = 8.0  # m: route format, the largest lateral offset from the reference path
+    max_offset_step: float = 4.0  # m: ... and the largest change of it in one 0.5 s step (a lane width: route
+    # paths shift sideways where a lane chain joins lanes that do not line up)
+    signal_soon: float = 3.0  # s: a light switching within this is about to end (chain step 3)
+    max_signal_time: float = 60.0  # s: the time to a signal's next switch is capped here in the input
+    limit_decel: float = 1.0  # m/s^2: braking for a lower limit ahead starts where this deceleration is needed
+    limit_range: float = 80.0  # m: speed-limit changes farther along the route are not shown
+    crossing_range: float = 60.0  # m: pedestrian crossings farther along the route are not shown
+    crossing_margin: float = 1.5  # m: a pedestrian this close to a crossing's surface is at it
+    cyclist_margin: float = 1.5  # m beside the lane's edge within which a cyclist is shown as beside the lane
+    cyclist_range: float = 40.0  # m along the route (behind or ahead) within which cyclists are shown
 
 
 @dataclass(frozen=True)
@@ -153,7 +178,9 @@ def _section(data: dict, key: str, path: Path) -> dict:
 
 def _numbers(cls, raw: dict, section: str, path: Path, integer: bool = False):
     values = {}
-    for name in cls.__dataclass_fields__:
+    for name, spec in cls.__dataclass_fields__.items():
+        if name not in raw and spec.default is not dataclasses.MISSING:
+            continue
         value = raw.get(name)
         ok = isinstance(value, int) if integer else isinstance(value, (int, float))
         if isinstance(value, bool) or not ok or not value >= 0 or value == float("inf"):
@@ -187,8 +214,10 @@ def _vocabulary(raw: dict, path: Path) -> dict[str, Any]:
     vocab: dict[str, Any] = {}
     for group, keys in _VOCAB_KEYS.items():
         entries = raw.get(group)
-        if not isinstance(entries, dict) or set(entries) != set(keys):
-            raise ConfigError(f"{path}: 'vocabulary.{group}' must map exactly {', '.join(keys)} to phrases")
+        optional = _OPTIONAL_VOCAB_KEYS.get(group, ())
+        if not isinstance(entries, dict) or set(entries) not in (set(keys), set(keys) | set(optional)):
+            extra = f" (and optionally all of {', '.join(optional)})" if optional else ""
+            raise ConfigError(f"{path}: 'vocabulary.{group}' must map exactly {', '.join(keys)}{extra} to phrases")
         phrases = {str(k): str(v).strip() for k, v in entries.items()}
         if any(not p or "\n" in p for p in phrases.values()) or len(set(phrases.values())) != len(phrases):
             raise ConfigError(f"{path}: 'vocabulary.{group}' phrases must be distinct, non-empty, one line each")
@@ -245,8 +274,9 @@ def parse_settings(data: Any, path: Path) -> PromptSettings:
         raise ConfigError(f"{path}: 'precision' decimals must be at most 6")
     raw_input = _section(data, "input", path)
     inp = _templates(raw_input, _INPUT_FIELDS, "input", path, exact=False)
-    if any(name in raw_input for name in _LEADER_FIELDS):
-        inp.update(_templates(raw_input, _LEADER_FIELDS, "input", path, exact=False))
+    for group in _OPTIONAL_INPUT_GROUPS:
+        if any(name in raw_input for name in group):
+            inp.update(_templates(raw_input, group, "input", path, exact=False))
     out = _templates(_section(data, "output", path), _OUTPUT_FIELDS, "output", path, exact=True)
     vocab = _vocabulary(_section(data, "vocabulary", path), path)
     trajectory_format = data.get("trajectory_format", TRAJECTORY_FORMATS[0])

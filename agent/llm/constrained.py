@@ -1,11 +1,13 @@
 """Greedy decoding of a chain followed by a grammar-constrained trajectory, for tokenizers with one token per number.
 
 The chain is generated freely until the output's trajectory marker (e.g. `Trajectory:`). From there the text can
-only be `[[p,p,y],[p,p,y],...]]` with PLAN_POSES groups: the brackets and commas are forced (and fed to the model
-together with the number before them, one forward pass per number), and each number is the best-scoring token
-among the numbers of the right precision and range (positions at `trajectory_position` decimals, steps within
-`rules.max_step` / sqrt(2), yaws at `trajectory_yaw` decimals within `rules.max_yaw_step` (steps) or pi (poses)).
-So every answer has exactly PLAN_POSES well-formed poses, in 48 forward passes instead of about 100.
+only be `[[p,p,y],[p,p,y],...]]` with PLAN_POSES groups (`[[g,o],...]]` in the route format): the brackets and
+commas are forced (and fed to the model together with the number before them, one forward pass per number), and
+each number is the best-scoring token among the numbers of the right precision and range (positions at
+`trajectory_position` decimals, steps within `rules.max_step` / sqrt(2), yaws at `trajectory_yaw` decimals within
+`rules.max_yaw_step` (steps) or pi (poses); route progress within 0 ... `rules.max_step`, offsets within
+`rules.max_offset`). So every answer has exactly PLAN_POSES well-formed poses, in 48 forward passes (32 in the
+route format) instead of about 100.
 """
 from __future__ import annotations
 
@@ -47,11 +49,18 @@ class PoseGrammar:
         numbers = [(piece, i) for piece, i in vocab.items() if is_number(piece)]
         # both coordinates within max_step / sqrt(2): no step the parser would reject as a jump
         reach = r.max_step / math.sqrt(2) if settings.trajectory_format == "steps" else 10 * r.max_step
-        self.position_ids = torch.tensor(sorted(i for piece, i in numbers if _decimals(piece) == p.trajectory_position
-                                                and abs(float(piece)) <= reach))
-        self.yaw_ids = torch.tensor(sorted(i for piece, i in numbers if _decimals(piece) == p.trajectory_yaw
-                                           and abs(float(piece)) <= yaw_max + 1e-9))
-        if not len(self.position_ids) or not len(self.yaw_ids):
+        self.route = settings.trajectory_format == "route"
+
+        def ids(decimals: int, low: float, high: float) -> torch.Tensor:
+            return torch.tensor(sorted(i for piece, i in numbers if _decimals(piece) == decimals
+                                       and low - 1e-9 <= float(piece) <= high + 1e-9), dtype=torch.long)
+
+        d = p.trajectory_position
+        if self.route:  # slot kind -> the number tokens it may take
+            self.allowed = {"progress": ids(d, 0.0, r.max_step), "offset": ids(d, -r.max_offset, r.max_offset)}
+        else:
+            self.allowed = {"position": ids(d, -reach, reach), "yaw": ids(p.trajectory_yaw, -yaw_max, yaw_max)}
+        if not all(len(v) for v in self.allowed.values()):
             raise ValueError("the tokenizer has no number tokens at the trajectory's precision")
         marker = tokenizer(settings.output["trajectory"], add_special_tokens=False)["input_ids"]
         self.marker = list(marker)
@@ -64,15 +73,15 @@ class PoseGrammar:
         return all(p in vocab for p in FORCED) and any("." in p and is_number(p) for p in vocab)
 
     def slots(self):
-        """('token', id) for forced tokens and ('position' | 'yaw', None) for numbers, in order."""
+        """('token', id) for forced tokens and (a key of `allowed`, None) for numbers, in order."""
+        numbers = ("progress", "offset") if self.route else ("position", "position", "yaw")
         yield "token", self.newline
         for k in range(PLAN_POSES):
             yield "token", self.open if k == 0 else self.next
-            yield "position", None
-            yield "token", self.sep
-            yield "position", None
-            yield "token", self.sep
-            yield "yaw", None
+            for j, kind in enumerate(numbers):
+                if j:
+                    yield "token", self.sep
+                yield kind, None
         yield "token", self.close
 
 
@@ -131,7 +140,7 @@ class ConstrainedDecoder:
                     state.pending.append(token)
                     out.append(token)
                     continue
-                allowed = self.grammar.position_ids if kind == "position" else self.grammar.yaw_ids
+                allowed = self.grammar.allowed[kind]
                 scores = self._step(state)
                 token = int(allowed[scores[allowed].argmax()])
                 out.append(token)

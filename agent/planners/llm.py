@@ -3,8 +3,9 @@
 Every call renders the prompt with the model's own prompts file, decodes greedily (grammar-constrained for
 tokenizers with one token per number, else stopped once the trajectory is complete) and parses the answer. The rule
 planner then scores the LLM's trajectory with its own rules (the same roll-out and checks as its proposals):
-- shield (default): an unparsable answer, or a trajectory predicted to collide at fault, leave the drivable area,
-  cross a red stop line or exceed the kinematic limits, is replaced by the rule planner's plan for this cycle;
+- shield (default): an unparsable answer, a route-relative trajectory whose offsets disagree with the chain's
+  lane decision, or a trajectory predicted to collide at fault, leave the drivable area, cross a red stop line or
+  exceed the kinematic limits, is replaced by the rule planner's plan for this cycle;
 - hybrid: the LLM's trajectory is one more proposal; whichever scores higher is driven;
 - no shield (raw evaluation): the LLM's trajectory is driven whatever it is; an unparsable answer brakes to a stop.
 Each call's prompt/generated tokens, latency, parse result and decision go to Plan.meta; stats() counts them.
@@ -165,12 +166,14 @@ class LLMPlanner:
         objects = select_objects(scene, self.settings)
         prompt = self.settings.prompt(self.instruction, render_input(scene, objects, self.settings))
         gen = self.decoder.generate(prompt)
-        parsed = parse_output(gen.text, self.settings)
+        parsed = parse_output(gen.text, self.settings, scene)
         poses = parsed.poses if parsed.ok else None
         rule_plan = self.rule.plan(scene, candidate=poses)
         candidate = rule_plan.meta.get("candidate")
         if poses is None:
             reason = f"unparsable: {parsed.reason}"
+        elif parsed.agreement != "ok":
+            reason = f"chain disagrees with trajectory: {parsed.agreement}"
         else:
             reason = kinematic_violation(poses, scene.ego.speed, scene.ego.yaw_rate, self.limits) or \
                 shield_reason(candidate)
