@@ -22,8 +22,7 @@ rules:
   light_range: 100.0            # m: a signal farther than this is reported as none
   max_step: 25.0                # m: the parser rejects a trajectory that moves farther in one 0.5 s step
   max_yaw_step: 1.5             # rad: ... or turns more in one 0.5 s step
-  max_offset: 8.0               # m: the parser rejects an offset farther from the route path's centre ...
-  max_offset_step: 4.0          # m: ... or a sideways move larger than this in one 0.5 s step
+  max_offset: 8.0               # m: the parser rejects an offset farther than this from the route path's centre
   signal_soon: 3.0              # s: a light switching within this is about to end (step 3)
   max_signal_time: 60.0         # s: the time to the next switch is capped here in the input
   limit_decel: 1.0              # m/s^2: a lower limit ahead "needs braking" once this deceleration is needed

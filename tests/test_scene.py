@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from agent import geometry
 from agent.episode import Episode, EpisodeConfig, SceneRecorder
 from agent.networks import resolve_network, resolve_route
 from agent.planners.simple import ExpertPlanner
@@ -51,3 +52,41 @@ def test_history_is_behind_the_ego(scenes):
     s = scenes[10]
     assert len(s.ego.history) == 4 and s.ego.speed > 1.0
     assert all(p.x < 0 for p in s.ego.history)
+
+
+def test_signal_switch_times_match_what_the_signal_then_does():
+    from agent.sim import STEP_LENGTH, Simulation, signal_state
+
+    net = resolve_network("intersection")
+    with Simulation(net.sumocfg, seed=0) as sim:
+        tls = sorted(sim.all_signal_states())[0]
+        links = len(sim.signal_states([tls])[tls])
+        predicted = {}  # link -> (predicted switch time, predicted next state)
+        checked = 0
+        for _ in range(900):  # 90 s: more than one cycle
+            now, states = sim.time, sim.signal_states([tls])[tls]
+            for link in range(links):
+                state = signal_state(states[link])
+                if link in predicted and state != predicted[link][2]:
+                    # the switch governs the step that starts at the predicted time; it reads back after that step
+                    assert now - STEP_LENGTH == pytest.approx(predicted[link][0], abs=1e-6)
+                    assert state == predicted[link][1]
+                    checked += 1
+                    predicted.pop(link)
+                if link not in predicted:
+                    wait, nxt = sim.signal_switch(tls, link)
+                    if np.isfinite(wait):
+                        predicted[link] = (now + wait, nxt, state)
+            sim.step()
+    assert checked > links  # every link switched at least once, when predicted
+
+
+def test_route_paths_carry_the_crossings_over_them(scenes):
+    with_crossing = [s for s in scenes if s.paths[0].crossings]
+    assert with_crossing, "the route crosses the junction's pedestrian crossings"
+    for s in with_crossing:
+        for c in s.paths[0].crossings:
+            assert 0.0 < c.width < 10.0 and -s.ego.length < c.s <= s.paths[0].length
+            # the crossing's line passes through the path at that arc length
+            at = geometry.interpolate_along(s.paths[0].points, s.paths[0].s, np.array([c.s]))[0, :2]
+            assert geometry.project_to_polyline(at[None], c.line)[1][0] == pytest.approx(0.0, abs=0.5)

@@ -4,8 +4,8 @@ The trajectory is read from the text after the last `Trajectory:` marker, as [x,
 numbers (no `eval`; with `trajectory_format: steps` each group is the move from the pose before; with `route`
 each is [progress, offset] along the scene's route path, agent.instruct.route_frame); it is rejected for a missing
 marker, a wrong count, a non-number, NaN/inf, or a jump no car can make (rules.max_step metres or
-rules.max_yaw_step radians in one 0.5 s step; in the route format rules.max_offset from the path and
-rules.max_offset_step sideways per step). Chain lines are matched against the output templates and the
+rules.max_yaw_step radians in one 0.5 s step; in the route format rules.max_step metres of progress per step,
+going backwards or rules.max_offset from the path). Chain lines are matched against the output templates and the
 vocabulary; a step that does not read back is None. In the route format the chain's lane decision must agree
 with the offsets (`agreement`).
 """
@@ -59,7 +59,7 @@ def parse_output(text: str, settings: PromptSettings, scene: Scene | None = None
         poses, reason = parse_trajectory(text[cut + len(marker):], settings)
         return ParseResult(poses is not None, reason, poses, chain)
     ref = reference_of(scene) if scene is not None else reference_along(STRAIGHT_AHEAD)
-    steps, reason = parse_route_steps(text[cut + len(marker):], settings, ref.d_ego)
+    steps, reason = parse_route_steps(text[cut + len(marker):], settings)
     if steps is None:
         return ParseResult(False, reason, None, chain)
     return ParseResult(True, "ok", route_to_poses(steps, ref), chain, lane_agreement(chain, steps, settings), steps)
@@ -89,9 +89,9 @@ def _groups(text: str, width: int, names: str) -> tuple[np.ndarray | None, str]:
     return out, "ok"
 
 
-def parse_route_steps(text: str, settings: PromptSettings, d_start: float = 0.0) -> tuple[np.ndarray | None, str]:
-    """([progress, offset] steps (16, 2), 'ok') or (None, reason) for the text after the marker; `d_start` is the
-    ego's offset now (the first step's sideways move is measured from it)."""
+def parse_route_steps(text: str, settings: PromptSettings) -> tuple[np.ndarray | None, str]:
+    """([progress, offset] steps (16, 2), 'ok') or (None, reason) for the text after the marker (how fast the
+    offset may change is the shield's kinematic check, as for the other formats)."""
     steps, reason = _groups(text, 2, "[progress, offset]")
     if steps is None:
         return None, reason
@@ -105,10 +105,6 @@ def parse_route_steps(text: str, settings: PromptSettings, d_start: float = 0.0)
     k = int(np.argmax(np.abs(steps[:, 1])))
     if abs(steps[k, 1]) > r.max_offset:
         return None, f"offset of {steps[k, 1]:.1f} m in step {k + 1} (at most {r.max_offset:g} m from the path)"
-    sideways = np.abs(np.diff(np.concatenate([[d_start], steps[:, 1]])))
-    k = int(np.argmax(sideways))
-    if sideways[k] > r.max_offset_step:
-        return None, f"sideways jump of {sideways[k]:.1f} m into step {k + 1} (at most {r.max_offset_step:g} m)"
     return steps, "ok"
 
 

@@ -52,23 +52,31 @@ def lane_facts(scene: Scene, rules: Rules) -> LaneFacts | None:
     if not scene.paths or len(scene.paths[0].points) < 2:
         return None
     path = scene.paths[0]
-    _, lateral = geometry.project_to_polyline(np.zeros((1, 2)), np.asarray(path.points, dtype=float),
-                                              np.asarray(path.s, dtype=float))
+    s_ego, lateral = _ego_on(path)
     offsets = {p.lane_offset for p in scene.paths}
-    ends = path.length if path.dead_end else scene.route_remaining
-    length = min(max(float(ends) - _front_s(scene), 0.0), rules.limit_range) if math.isfinite(ends) \
-        else rules.limit_range
-    return LaneFacts(float(path.width[0]), float(lateral[0]), int(1 in offsets), int(-1 in offsets), length)
+    ahead = path.length - s_ego if path.dead_end else scene.route_remaining
+    length = min(max(float(ahead) - 0.5 * float(scene.ego.length), 0.0), rules.limit_range) \
+        if math.isfinite(ahead) else rules.limit_range
+    return LaneFacts(float(path.width[0]), lateral, int(1 in offsets), int(-1 in offsets), length)
+
+
+def _ego_on(path) -> tuple[float, float]:
+    """(s, lateral offset) of the ego's centre on a route path (a scene's paths start at it; s is measured, not
+    assumed)."""
+    s, lateral = geometry.project_to_polyline(np.zeros((1, 2)), np.asarray(path.points, dtype=float),
+                                              np.asarray(path.s, dtype=float))
+    return float(s[0]), float(lateral[0])
 
 
 def _front_s(scene: Scene) -> float:
-    return 0.5 * float(scene.ego.length)
+    """Arc length of the ego's front bumper on its current lane's route path."""
+    return _ego_on(scene.paths[0])[0] + 0.5 * float(scene.ego.length)
 
 
 def limit_change_ahead(scene: Scene, rules: Rules) -> LimitChange | None:
     """The first point within `rules.limit_range` of the front bumper where the route path's limit differs from
     the limit the ego is under (`scene.speed_limit`); None when there is none or no path."""
-    if not scene.paths or not math.isfinite(scene.speed_limit):
+    if not scene.paths or len(scene.paths[0].points) < 2 or not math.isfinite(scene.speed_limit):
         return None
     path = scene.paths[0]
     s, limits = np.asarray(path.s, dtype=float), np.asarray(path.speed_limit, dtype=float)
@@ -95,7 +103,7 @@ def must_brake_for_limit(scene: Scene, rules: Rules) -> bool:
 def crossing_ahead(scene: Scene, rules: Rules) -> CrossingAhead | None:
     """The nearest pedestrian crossing on the route path whose far edge the front bumper has not passed, within
     `rules.crossing_range`, and how many pedestrians are on or at it."""
-    if not scene.paths:
+    if not scene.paths or len(scene.paths[0].points) < 2:
         return None
     front = _front_s(scene)
     for crossing in scene.paths[0].crossings:

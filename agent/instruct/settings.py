@@ -86,8 +86,6 @@ class Rules:
     max_yaw_step: float
     # optional in a prompts file (older files do not have them)
     max_offset: float = 8.0  # m: route format, the largest lateral offset from the reference path
-    max_offset_step: float = 4.0  # m: ... and the largest change of it in one 0.5 s step (a lane width: route
-    # paths shift sideways where a lane chain joins lanes that do not line up)
     signal_soon: float = 3.0  # s: a light switching within this is about to end (chain step 3)
     max_signal_time: float = 60.0  # s: the time to a signal's next switch is capped here in the input
     limit_decel: float = 1.0  # m/s^2: braking for a lower limit ahead starts where this deceleration is needed
