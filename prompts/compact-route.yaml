@@ -7,7 +7,8 @@
 # it, and the cyclists in or beside the lane (metres along the route and left of the lane centre). Lane
 # boundaries are left out: the lane line says the same in fewer numbers.
 rules:
-  speed_limit_fraction: 1.0     # the highest fraction of the posted limit the ego may drive at
+  speed_limit_fraction: 0.98    # the highest fraction of the posted limit the ego may drive at (2 % below it:
+                                # a 0.1 m step of progress per 0.5 s is 0.2 m/s, so a plan at the limit rounds above it)
   approaching_margin: 0.5       # m/s: within this below the allowed speed the limit is "approaching"
   warning_distance: 3.0         # m: predicted box distance under which an object is listed (caution)
   critical_distance: 1.5        # m: ... and under which it is critical
