@@ -226,3 +226,11 @@ def test_the_shield_knows_a_chain_that_disagrees_with_its_offsets(tiny_compact_m
     planner.decoder = Answer(_answer("keep speed and go straight", [0.0] * 16))
     plan = planner.plan(sc)
     assert plan.meta["driven"] == "llm" and np.allclose(plan.poses[:, 0], np.arange(1, 17) * 5.0)
+
+
+def test_the_rule_planner_drives_by_the_limits_the_chain_labels_with():
+    from agent.planners.rule import RulePlanner
+
+    config = RulePlanner(prompts=S).config
+    assert config.speed_limit_fraction == S.rules.speed_limit_fraction == 0.98
+    assert config.limit_decel == S.rules.limit_decel

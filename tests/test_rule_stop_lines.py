@@ -55,3 +55,22 @@ def test_green_clears_and_old_decisions_are_forgotten():
     assert d.memory
     d.forget_old(1.0 + CFG.stop_decision_memory + 0.1)
     assert not d.memory
+
+
+
+def test_a_yellow_that_turns_red_before_the_ego_gets_there_is_a_stop():
+    """27.5 m from the line at 14 m/s: too close to stop at yellow_decel, so a go, unless the scene's signal turns
+    red before the ego gets there (1.96 s)."""
+    import dataclasses
+
+    from agent.types import TrafficLight
+
+    p = path(0.0, stops=[(30.0, "yellow")])
+
+    def yellow(switch_in):
+        light = TrafficLight("tl", 0, "yellow", 27.5, switch_in=switch_in, next_state="red")
+        return dataclasses.replace(scene(speed=14.0), traffic_light=light)
+
+    assert StopLineDecisions(CFG).stops(p, 50.0, yellow(3.0), 14.0) == []
+    assert [u for u, _ in StopLineDecisions(CFG).stops(p, 50.0, yellow(0.5), 14.0)] == [30.0]
+    assert StopLineDecisions(CFG).stops(p, 50.0, scene(speed=14.0), 14.0) == []  # no timing known: as before

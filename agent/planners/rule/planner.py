@@ -50,7 +50,9 @@ class RulePlanner:
 
     def __init__(self, config: RulePlannerConfig | None = None, prompts: PromptSettings | None = None):
         self.prompts = prompts if prompts is not None else load_prompts()  # the chain's words and rules
-        self.config = config or RulePlannerConfig(speed_limit_fraction=self.prompts.rules.speed_limit_fraction)
+        rules = self.prompts.rules  # the limits the chain labels with are the ones the planner drives by
+        self.config = config or RulePlannerConfig(speed_limit_fraction=rules.speed_limit_fraction,
+                                                  limit_decel=rules.limit_decel)
         self._reset()
 
     def _reset(self) -> None:

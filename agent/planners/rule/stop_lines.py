@@ -1,7 +1,8 @@
 """Stop lines: which red and yellow signal lines the ego stops for, decided with a memory over successive calls.
 
-A yellow line is a stop if the ego is farther from it than it needs to brake at yellow_decel; that first decision is
-kept while the light stays yellow, unless stopping would now take more than emergency_decel. A red line is a stop
+A yellow line is a stop if the ego is farther from it than it needs to brake at yellow_decel, or if at its speed it
+would reach the line only after the light turns red (the scene's signal timing); that decision is kept while the
+light stays yellow, unless stopping would now take more than emergency_decel. A red line is a stop
 unless the ego is already closer than it needs to brake at red_decel; a line once stopped for stays a stop while
 the ego can still brake for it at emergency_decel. A green (or switched-off) light, or a line behind the front
 bumper, clears the decision; a decision not renewed for stop_decision_memory s is forgotten.
@@ -42,6 +43,8 @@ class StopLineDecisions:
             if state == "yellow":
                 if remembered is None:
                     remembered = "stop" if d_front > v0 * v0 / (2 * cfg.yellow_decel) else "go"
+                if remembered == "go" and d_front > v0 * _time_to_red(scene, line):
+                    remembered = "stop"  # the light turns red before the front bumper reaches the line
                 decision = "stop" if remembered == "stop" and not must_brake_hard else "go"
             else:  # red
                 if remembered == "stop":
@@ -52,3 +55,11 @@ class StopLineDecisions:
             if decision == "stop":
                 stops.append((u_line, line))
         return stops
+
+
+def _time_to_red(scene: Scene, line: StopLine) -> float:
+    """s until a yellow line turns red, from the scene's next signal when it is this line's (inf when unknown)."""
+    tl = scene.traffic_light
+    if tl is not None and (tl.tls_id, tl.link_index) == (line.tls_id, line.link_index) and tl.next_state == "red":
+        return tl.switch_in
+    return float("inf")
