@@ -232,7 +232,7 @@ class Episode:
             now = sim.time
             prev = track.last
             if (drives or self.observers) and now >= next_plan_time - 1e-6:
-                scene = builder.build(now, reading, track, sim.read_neighbors(), tracker, sim.next_signal(),
+                scene = builder.build(now, reading, track, sim.read_neighbors(), tracker, sim.next_signal_timed(),
                                       sim.all_signal_states())
                 origin = (reading.x, reading.y, reading.yaw)
                 plan = None
