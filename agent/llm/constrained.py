@@ -53,6 +53,7 @@ class PoseGrammar:
                                            and abs(float(piece)) <= yaw_max + 1e-9))
         if not len(self.position_ids) or not len(self.yaw_ids):
             raise ValueError("the tokenizer has no number tokens at the trajectory's precision")
+        self.allowed = {"position": self.position_ids, "yaw": self.yaw_ids}  # slot kind -> the token ids it may use
         marker = tokenizer(settings.output["trajectory"], add_special_tokens=False)["input_ids"]
         self.marker = list(marker)
 
@@ -64,7 +65,8 @@ class PoseGrammar:
         return all(p in vocab for p in FORCED) and any("." in p and is_number(p) for p in vocab)
 
     def slots(self):
-        """('token', id) for forced tokens and ('position' | 'yaw', None) for numbers, in order."""
+        """('token', id) for forced tokens and (kind, None) for numbers, in order; a number's token is one of
+        `allowed[kind]`."""
         yield "token", self.newline
         for k in range(PLAN_POSES):
             yield "token", self.open if k == 0 else self.next
@@ -83,7 +85,9 @@ class _State:
 
 
 class ConstrainedDecoder:
-    """Greedy chain + constrained trajectory for one model; `prefix` (the instruction) is cached once."""
+    """Greedy chain + constrained trajectory for one model through transformers' forward pass, one pass per chosen
+    token; `prefix` (the instruction) is cached once. The decoder of models the lean pass does not compute, and the
+    reference the lean decoder's answers are checked against."""
 
     def __init__(self, lm: LanguageModel, settings: PromptSettings, prefix: str = "", max_chain_tokens: int = 160):
         self.lm = lm
@@ -101,8 +105,9 @@ class ConstrainedDecoder:
         return out.logits[0, -1].float()
 
     @torch.no_grad()
-    def generate(self, prompt: str) -> Generation:
-        """The answer to one prompt (which must start with the cached prefix)."""
+    def generate(self, prompt: str, draft: str = "") -> Generation:
+        """The answer to one prompt (which must start with the cached prefix); `draft` is for decoders that
+        speculate (this one does not)."""
         start = time.perf_counter()
         ids = encode(self.lm, prompt)
         p = len(self.prefix_ids)
@@ -131,7 +136,7 @@ class ConstrainedDecoder:
                     state.pending.append(token)
                     out.append(token)
                     continue
-                allowed = self.grammar.position_ids if kind == "position" else self.grammar.yaw_ids
+                allowed = self.grammar.allowed[kind]
                 scores = self._step(state)
                 token = int(allowed[scores[allowed].argmax()])
                 out.append(token)

@@ -103,19 +103,38 @@ class _StoppedGenerator:
     def _done(self, text: str) -> bool:
         return self.marker in text and "]]" in text.rsplit(self.marker, 1)[1]
 
-    def generate(self, prompt: str):
+    def generate(self, prompt: str, draft: str = ""):
+        """The answer (`draft` is for decoders that speculate; this one does not)."""
         return self.generator.generate(prompt, max_new_tokens=self.max_new_tokens, stop=self._done)[0]
 
 
-def make_decoder(lm, settings, prefix: str = ""):
-    """The decoder for a model: grammar-constrained where its tokenizer has number and bracket tokens, else free
-    greedy decoding stopped at the end of the trajectory. `prefix` (the instruction) is cached once."""
+def make_decoder(lm, settings, prefix: str = "", slots: int = 1):
+    """The decoder for a model: the lean decoder (agent.llm.lean_decoder) for Llama-architecture models, else
+    transformers' forward pass; grammar-constrained where the tokenizer has number and bracket tokens, else free
+    greedy decoding stopped at the end of the trajectory. `prefix` (the instruction) is cached once; `slots` is how
+    many prompts the lean decoder makes room for at first (it grows)."""
+    from agent.llm import lean
     from agent.llm.constrained import ConstrainedDecoder, PoseGrammar
     from agent.llm.generate import Generator
+    from agent.llm.lean_decoder import lean_decoder
 
+    if lean.supports(lm.model):
+        return lean_decoder(lm, settings, prefix, slots=slots)
     if PoseGrammar.supports(lm.tokenizer):
         return ConstrainedDecoder(lm, settings, prefix)
     return _StoppedGenerator(Generator(lm, prefix or None), settings.output["trajectory"])
+
+
+def load_language_model(model: str | Path, adapter: str | Path | None = None, device: str | None = None,
+                        dtype: str | None = None):
+    """A model loaded as the planner runs it: adapter merged; a small model on the CPU runs on one thread."""
+    from agent.llm.model import load_model
+
+    lm = load_model(model, adapter, device=device, dtype=dtype, merge=True)
+    if lm.device.type == "cpu" and sum(p.numel() for p in lm.model.parameters()) < SMALL_MODEL:
+        import torch
+        torch.set_num_threads(1)  # a small model is dispatch-bound: more threads only contend (see BENCHMARKS)
+    return lm
 
 
 def instruction_prefix(settings) -> str:
@@ -131,31 +150,34 @@ class LLMPlanner:
 
     def __init__(self, model: str | Path | None = None, adapter: str | Path | None = None, mode: str = "shield",
                  prompts: str | Path | None = None, device: str | None = None, dtype: str | None = None,
-                 limits: KinematicLimits = KinematicLimits()):
-        from agent.llm.model import load_model, trained_prompts
+                 limits: KinematicLimits = KinematicLimits(), decoder=None):
+        """`decoder` (anything with generate(prompt, draft) -> Generation, such as a planning service's client)
+        answers the prompts instead of a model loaded here; `model` and `adapter` then only name the prompts."""
+        from agent.llm.model import trained_prompts
 
         if mode not in self.MODES:
             raise ValueError(f"unknown LLM planner mode '{mode}' (choose from {', '.join(self.MODES)})")
         self.mode = mode
         self.name = {"shield": "llm", "raw": "llm-raw", "hybrid": "hybrid"}[mode]
         model = Path(model) if model is not None else DEFAULT_MODEL
-        self.lm = load_model(model, adapter, device=device, dtype=dtype, merge=True)
-        if self.lm.device.type == "cpu" and sum(p.numel() for p in self.lm.model.parameters()) < SMALL_MODEL:
-            import torch
-            torch.set_num_threads(1)  # a small model is dispatch-bound: more threads only contend (see BENCHMARKS)
         if prompts is None:
             prompts = trained_prompts(model, adapter)
         self.settings = load_prompts(prompts)
         self.limits = limits
         self.rule = RulePlanner(prompts=self.settings)
         self.instruction = self.settings.instruction()
-        prefix = instruction_prefix(self.settings)
-        self.decoder = make_decoder(self.lm, self.settings, prefix)
+        self.lm = None
+        if decoder is None:
+            self.lm = load_language_model(model, adapter, device, dtype)
+            decoder = make_decoder(self.lm, self.settings, instruction_prefix(self.settings))
+        self.decoder = decoder
         self.counts: Counter = Counter()
+        self.previous_answer = ""
 
     def reset(self) -> None:
-        """Forget the counts (a new episode)."""
+        """Forget the counts and the previous answer (a new episode)."""
         self.counts = Counter()
+        self.previous_answer = ""
 
     def stats(self) -> dict:
         """Counts over the episode: calls, which planner's trajectory was driven, fallback reasons by kind."""
@@ -164,7 +186,8 @@ class LLMPlanner:
     def plan(self, scene: Scene) -> Plan:
         objects = select_objects(scene, self.settings)
         prompt = self.settings.prompt(self.instruction, render_input(scene, objects, self.settings))
-        gen = self.decoder.generate(prompt)
+        gen = self.decoder.generate(prompt, self.previous_answer)  # the last answer drafts this one
+        self.previous_answer = gen.text
         parsed = parse_output(gen.text, self.settings)
         poses = parsed.poses if parsed.ok else None
         rule_plan = self.rule.plan(scene, candidate=poses)

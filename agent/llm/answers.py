@@ -1,0 +1,81 @@
+"""What may come next in an answer, token by token: the rules the lean decoder follows (and drafts are checked by).
+
+A rule set walks states: an int >= CHAIN while the answer goes on, a finish string ('stop', 'eos', 'length') once it
+has ended. `expect(state)` says what the next token is: FORCED with its id, CHOOSE with the name of its allowed set
+(None: the whole vocabulary), or DONE. `after(state, out)` is the state once `out` (the answer so far) has its
+last token.
+- ChainThenPoses: the chain freely until the trajectory marker (or EOS, or `max_chain_tokens`), then the slots of
+  agent.llm.constrained.PoseGrammar, whatever their kinds: forced tokens and numbers from `grammar.allowed[kind]`.
+- FreeUntilText: free tokens until the text after the trajectory marker closes its list (or an EOS, or
+  `max_new_tokens`), for tokenizers that spell numbers digit by digit.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+
+CHAIN = -1  # the free part of the answer
+FORCED, CHOOSE, DONE = "forced", "choose", "done"
+FINISHES = ("stop", "eos", "length")
+
+
+class ChainThenPoses:
+    """A free chain, then the trajectory as PoseGrammar lays it out (the rules of ConstrainedDecoder)."""
+
+    def __init__(self, grammar, eos_id: int, max_chain_tokens: int = 160):
+        self.slots = list(grammar.slots())
+        self.allowed: dict[str, torch.Tensor] = dict(grammar.allowed)
+        self.marker = list(grammar.marker)
+        self.eos_id = eos_id
+        self.max_chain_tokens = max_chain_tokens
+        self.max_tokens = max_chain_tokens + len(self.slots)
+
+    def first(self) -> int | str:
+        return CHAIN if self.max_chain_tokens > 0 else "length"
+
+    def expect(self, state: int | str) -> tuple[str, object]:
+        if isinstance(state, str):
+            return DONE, state
+        if state == CHAIN:
+            return CHOOSE, None
+        kind, token = self.slots[state]
+        return (FORCED, token) if kind == "token" else (CHOOSE, kind)
+
+    def after(self, state: int | str, out: Sequence[int]) -> int | str:
+        if state == CHAIN:
+            if out[-1] == self.eos_id:
+                return "eos"
+            if list(out[-len(self.marker):]) == self.marker:
+                return 0
+            return "length" if len(out) >= self.max_chain_tokens else CHAIN
+        return state + 1 if state + 1 < len(self.slots) else "stop"
+
+
+class FreeUntilText:
+    """Free tokens until `done(text)` holds on the decoded answer, an EOS id or `max_new_tokens` (the rules of the
+    stopped free decoding, which checks the text after every token)."""
+
+    def __init__(self, tokenizer, eos_ids: Sequence[int], marker: str, max_new_tokens: int = 600):
+        self.tokenizer = tokenizer
+        self.eos_ids = set(eos_ids)
+        self.marker = marker
+        self.allowed: dict[str, torch.Tensor] = {}
+        self.max_tokens = max_new_tokens
+
+    def done(self, text: str) -> bool:
+        """The trajectory list is closed: a ']]' after the marker."""
+        return self.marker in text and "]]" in text.rsplit(self.marker, 1)[1]
+
+    def first(self) -> int | str:
+        return CHAIN if self.max_tokens > 0 else "length"
+
+    def expect(self, state: int | str) -> tuple[str, object]:
+        return (DONE, state) if isinstance(state, str) else (CHOOSE, None)
+
+    def after(self, state: int | str, out: Sequence[int]) -> int | str:
+        if "]" in self.tokenizer.decode(out[-1:]) and self.done(self.tokenizer.decode(out, skip_special_tokens=True)):
+            return "stop"
+        if out[-1] in self.eos_ids:
+            return "eos"
+        return "length" if len(out) >= self.max_tokens else CHAIN
