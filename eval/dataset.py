@@ -8,6 +8,8 @@ episode (its 8 s future) exist.
 On-policy data (DAgger): with a `driver` model, the model drives the ego alone (no shield) and every planning instant
 is a sample labelled with the rule planner's plan for that scene, so the data show the states the model's own
 mistakes lead to and how to get out of them. The driver reads its own prompts; the samples are written in the job's.
+With several workers the driver's model sits in one planning service (eval.planning_service) that batches the
+calls of all running episodes.
 
 Each episode's samples go to `episodes/NET__sSEED.jsonl` under the output folder as it finishes, so a rerun with the
 same settings resumes.
@@ -20,7 +22,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing
 import os
 import re
 import shutil
@@ -40,6 +41,8 @@ from agent.networks import Network
 from agent.types import PLAN_POSES, PLAN_STEP, Plan, Scene
 
 SPLITS = ("train", "validation", "test")
+EPISODE_TIMEOUT = 3600.0  # s before a dataset episode's worker is killed
+TASKS_PER_WORKER = 50
 SHARD_DIR = "episodes"
 MANIFEST = "manifest.json"
 _NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
@@ -218,8 +221,9 @@ def shard_path(out: Path, network: Network, seed: int) -> Path:
     return out / SHARD_DIR / f"{network.name}__s{seed}.jsonl"
 
 
-def run_episode(task: tuple[DatasetJob, Network, int]) -> dict:
-    """Drive one expert episode and write its shard; returns what happened (counts, status)."""
+def run_episode(task: tuple[DatasetJob, Network, int], decoder=None) -> dict:
+    """Drive one expert episode and write its shard; returns what happened (counts, status). With a driver,
+    `decoder` (a planning service's client) answers its prompts instead of a model loaded here."""
     from agent.episode import Episode, EpisodeConfig
     from agent.planners.simple import ExpertPlanner
 
@@ -238,19 +242,32 @@ def run_episode(task: tuple[DatasetJob, Network, int]) -> dict:
         from agent.planners.llm import LLMPlanner
 
         labeller = RuleLabeller(settings)
-        driver = LLMPlanner(model=job.driver, mode="raw")  # it reads the prompts it was trained on
+        driver = LLMPlanner(model=job.driver, mode="raw", decoder=decoder)  # it reads the prompts it was trained on
         result = Episode(config, driver, (labeller,)).run()
         records = labelled_samples(labeller.scenes, labeller.labels, settings, job.options, meta)
+    write_shard(job, network, seed, records, result.status, result.reason, time.process_time() - cpu_start)
+    return {"network": network.name, "seed": seed, "samples": len(records), "status": result.status,
+            "reason": result.reason}
+
+
+def write_shard(job: DatasetJob, network: Network, seed: int, records: list[dict], status: str, reason: str,
+                cpu_seconds: float) -> None:
+    """An episode's samples and a last line with how it ended, written whole or not at all."""
     path = shard_path(job.out, network, seed)
     tmp = path.with_suffix(".tmp")
     with open(tmp, "w", encoding="utf-8") as f:
         for record in records:
             f.write(json.dumps({**record, "_key": dedupe_key(record)}) + "\n")
-        cpu = time.process_time() - cpu_start
-        f.write(json.dumps({"_episode": {"status": result.status, "reason": result.reason, "cpu_seconds": cpu}}) + "\n")
+        f.write(json.dumps({"_episode": {"status": status, "reason": reason, "cpu_seconds": cpu_seconds}}) + "\n")
     os.replace(tmp, path)
-    return {"network": network.name, "seed": seed, "samples": len(records), "status": result.status,
-            "reason": result.reason}
+
+
+def run_episode_task(task: dict) -> dict:
+    """One episode as a worker-pool task (eval.tasks.execute); its LLM driver asks the planning service if the
+    task names one."""
+    from eval.planning_service import client_for
+
+    return run_episode((task["job"], task["network"], task["seed"]), client_for(task))
 
 
 # ---------------------------------------------------------------- the whole job
@@ -267,20 +284,37 @@ def prepare_out(job: DatasetJob) -> list[tuple[Network, int]]:
 
 
 def drive_episodes(job: DatasetJob, todo: list[tuple[Network, int]], progress=None) -> list[dict]:
-    """Run the missing episodes on `job.workers` processes (libsumo: one simulation per process)."""
-    tasks = [(job, net, seed) for net, seed in todo]
+    """Run the missing episodes on `job.workers` processes (libsumo: one simulation per process); with several, an
+    LLM driver decodes in one planning service that batches the episodes' calls. An episode whose worker crashed,
+    timed out or raised gets a shard without samples that says so."""
+    from eval.planning_service import REPORT_FILE, ServiceProcess
+    from eval.pool import run_local
+
     results = []
     if job.workers <= 1:
-        for task in tasks:
-            results.append(run_episode(task))
+        for net, seed in todo:
+            results.append(run_episode((job, net, seed)))
             if progress:
                 progress(results[-1])
         return results
-    with multiprocessing.get_context("spawn").Pool(job.workers, maxtasksperchild=50) as pool:
-        for res in pool.imap_unordered(run_episode, tasks):
+    tasks = [{"kind": "dataset", "key": f"dataset|{net.name}|{seed}", "job": job, "network": net, "seed": seed}
+             for net, seed in todo]
+    service = ServiceProcess(str(job.driver), None, slots=job.workers) if job.driver is not None else None
+    try:
+        for task, res in run_local(tasks, job.workers, EPISODE_TIMEOUT, TASKS_PER_WORKER,
+                                   prepare=service.attach if service else None):
+            if "samples" not in res:
+                reason = f"{res.get('status', 'error')}: {res.get('reason', '')}"
+                write_shard(job, task["network"], task["seed"], [], "error", reason, 0.0)
+                res = {"network": task["network"].name, "seed": task["seed"], "samples": 0, "status": "error",
+                       "reason": reason}
             results.append(res)
             if progress:
                 progress(res)
+    finally:
+        if service is not None:
+            service.stop()
+            service.write_report(job.out / REPORT_FILE)
     return results
 
 

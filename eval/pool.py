@@ -3,7 +3,8 @@
 Each worker runs `eval.tasks.execute` for the tasks it is sent; every task starts its own libsumo simulation and
 closes it. A worker is replaced after `tasks_per_worker` tasks, after an error result, when it dies (the task is
 recorded as a crash) and when a task runs past the timeout (killed, recorded as a timeout). Workers die with the
-parent (Linux parent-death signal), so a killed batch leaves nothing running.
+parent (Linux parent-death signal), so a killed batch leaves nothing running. `prepare(task)` gives what a worker is
+sent for a task (the task with the planning service's address, eval.planning_service); the task itself is yielded.
 """
 from __future__ import annotations
 
@@ -12,13 +13,14 @@ import multiprocessing as mp
 import signal
 import time
 from multiprocessing.connection import wait
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 TASKS_PER_WORKER = 25
 POLL = 0.2  # s
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
+    """Have the kernel kill this process when its parent dies (Linux)."""
     try:
         import ctypes
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
@@ -27,7 +29,7 @@ def _die_with_parent() -> None:
 
 
 def _worker_main(conn) -> None:
-    _die_with_parent()
+    die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     from eval.tasks import execute
     while True:
@@ -81,8 +83,8 @@ def _check(w: _Worker, timeout: float, tasks_per_worker: int) -> tuple[dict | No
     return None, False
 
 
-def run_local(tasks: list[dict[str, Any]], workers: int, timeout: float,
-              tasks_per_worker: int = TASKS_PER_WORKER) -> Iterator[tuple[dict, dict]]:
+def run_local(tasks: list[dict[str, Any]], workers: int, timeout: float, tasks_per_worker: int = TASKS_PER_WORKER,
+              prepare: Callable[[dict], dict] | None = None) -> Iterator[tuple[dict, dict]]:
     """Yield (task, result) as each task finishes, in completion order."""
     ctx = mp.get_context("spawn")
     queue = collections.deque(tasks)
@@ -93,9 +95,11 @@ def run_local(tasks: list[dict[str, Any]], workers: int, timeout: float,
                 pool.append(_Worker(ctx))
             for w in list(pool):
                 if w.task is None and queue:
-                    w.task, w.started = queue.popleft(), time.monotonic()
+                    w.task = queue.popleft()
+                    sent = prepare(w.task) if prepare else w.task
+                    w.started = time.monotonic()
                     try:
-                        w.conn.send(w.task)
+                        w.conn.send(sent)
                     except OSError:  # died while idle: the task goes to a fresh worker
                         queue.appendleft(w.task)
                         w.stop(kill=True)

@@ -4,7 +4,8 @@ First the reference runs (SUMO drives each network / route / seed of the suite o
 the background), then one episode per scenario, planner and mode. Every finished job is appended to
 `OUT/results.jsonl` at once (see eval/results.py); a rerun skips the jobs recorded there. A job that fails, crashes
 or times out is recorded with its reason and the batch goes on; scenarios whose reference failed are recorded as
-errors without running.
+errors without running. With several workers, the LLM planners of all running episodes decode in one planning
+service (eval.planning_service), which batches their calls.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
+from eval.planning_service import REPORT_FILE
 from eval.results import RESULTS_FILE, ResultsLog
 from eval.scenarios import SCENARIO_DURATION, Scenario, Suite
 from eval.tasks import REFERENCE_HISTORY, REFERENCE_MARGIN
@@ -35,6 +37,7 @@ class Batch:
     timeout: float = DEFAULT_TIMEOUT
     model: str | None = None  # model and adapter directories of the LLM planners
     adapter: str | None = None
+    planning_service: bool = True  # False: every episode loads its LLM itself (no batching across episodes)
 
 
 def _slug(text: str) -> str:
@@ -93,15 +96,33 @@ def _record(task: dict, result: dict) -> dict[str, Any]:
     return rec
 
 
+def batches_planning(tasks: list[dict], batch: Batch) -> bool:
+    """Whether the LLM planners of these tasks decode in one planning service (eval.planning_service): when
+    several episodes run at once and one of them plans with an LLM."""
+    from agent.planners import LLM_PLANNERS
+    return (batch.planning_service and batch.workers > 1
+            and any(t["kind"] == "episode" and t["planner"] in LLM_PLANNERS for t in tasks))
+
+
 def run_tasks(tasks: list[dict], batch: Batch) -> Iterator[tuple[dict, dict]]:
     """(task, result) pairs from the chosen backend as each task finishes."""
     if not tasks:
-        return iter(())
+        return
+    planning = batches_planning(tasks, batch)
     if batch.backend == "ray":
         from eval.ray_backend import run_ray
-        return run_ray(tasks, batch.workers, batch.timeout, batch.address)
+        yield from run_ray(tasks, batch.workers, batch.timeout, batch.address,
+                           (batch.model, batch.adapter) if planning else None)
+        return
+    from eval.planning_service import ServiceProcess
     from eval.pool import run_local
-    return run_local(tasks, batch.workers, batch.timeout)
+    service = ServiceProcess(batch.model, batch.adapter, slots=batch.workers) if planning else None
+    try:
+        yield from run_local(tasks, batch.workers, batch.timeout, prepare=service.attach if service else None)
+    finally:
+        if service is not None:
+            service.stop()
+            service.write_report(batch.out / REPORT_FILE)
 
 
 def run_batch(batch: Batch, progress=None) -> list[dict[str, Any]]:

@@ -1,5 +1,5 @@
-"""What one worker process does for one job: drive a reference (expert) run, a scenario episode in a mode, or a
-mining run, write its files and return a JSON-able result. `execute` never raises."""
+"""What one worker process does for one job: drive a reference (expert) run, a scenario episode in a mode, a
+mining run or a dataset episode, write its files and return a JSON-able result. `execute` never raises."""
 from __future__ import annotations
 
 import gzip
@@ -25,7 +25,8 @@ def execute(task: dict[str, Any]) -> dict[str, Any]:
     """Run one task; a failure becomes {'status': 'error', 'reason': ...}."""
     t0 = time.perf_counter()
     try:
-        out = {"reference": run_reference, "episode": run_episode, "mine": run_mining}[task["kind"]](task)
+        out = {"reference": run_reference, "episode": run_episode, "mine": run_mining,
+               "dataset": run_dataset_episode}[task["kind"]](task)
     except Exception as exc:
         last = traceback.extract_tb(exc.__traceback__)[-1]
         out = {"status": "error", "reason": f"{type(exc).__name__}: {exc} ({Path(last.filename).name}:{last.lineno})"}
@@ -160,13 +161,15 @@ def run_episode(task: dict) -> dict[str, Any]:
     among SUMO's reactive traffic; the expert is SUMO's driver, as in the reference)."""
     from agent.episode import Episode
     from agent.episode_log import JsonlEpisodeLog
-    from agent.planners import make_planner
+    from agent.planners import LLM_PLANNERS, make_planner
+    from eval.planning_service import client_for
     from eval.scores import score_episode
     sc, mode, ref_dir = task["scenario"], task["mode"], Path(task["reference_dir"])
     ref_rows = read_rows(ref_dir / "log.jsonl")
     replay = read_background(ref_dir / "background.jsonl.gz") if mode == "nr" else None
     cfg = _config(sc, duration=SCENARIO_DURATION, start_time=float(sc["start"]), replay=replay)
-    planner = make_planner(task["planner"], task.get("model"), task.get("adapter"))
+    decoder = client_for(task) if task["planner"] in LLM_PLANNERS else None
+    planner = make_planner(task["planner"], task.get("model"), task.get("adapter"), decoder)
     buf = io.StringIO()
     log = JsonlEpisodeLog(buf)
     if mode == "open":
@@ -183,6 +186,13 @@ def run_episode(task: dict) -> dict[str, Any]:
         rows = read_rows(Path(task["dir"]) / "log.jsonl")
         out["scores"] = score_episode(mode, rows, result.metrics, ref_rows, float(sc["start"]), SCENARIO_DURATION)
     return out
+
+
+# ---------------------------------------------------------------- dataset episodes
+def run_dataset_episode(task: dict) -> dict[str, Any]:
+    """One episode of the instruction dataset (eval.dataset), its shard written by the worker."""
+    from eval.dataset import run_episode_task
+    return run_episode_task(task)
 
 
 # ---------------------------------------------------------------- mining

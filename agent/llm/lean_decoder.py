@@ -95,6 +95,11 @@ class LeanDecoder:
                                started=time.perf_counter())
         return slot
 
+    def drop_rows(self) -> None:
+        """Forget every row in flight (after a failed step)."""
+        self.free += list(self.rows)
+        self.rows = {}
+
     @property
     def busy(self) -> bool:
         return bool(self.rows)
