@@ -169,6 +169,19 @@ def test_dataset_command_with_a_driver_model(tmp_path, tiny_compact_model):
     assert all(r["instruction"] == compact.instruction() and parse_output(r["output"], compact).ok for r in rows)
 
 
+def test_a_driver_on_several_workers_decodes_in_the_planning_service_with_the_same_samples(tmp_path,
+                                                                                          tiny_compact_model):
+    args = ("dataset", "--driver", str(tiny_compact_model), "--nets", "intersection", "--seeds", "9,19",
+            "--duration", "4", "--quiet")
+    alone = run_cli(*args, "--workers", "1", "--out", str(tmp_path / "alone"))
+    batched = run_cli(*args, "--workers", "2", "--out", str(tmp_path / "batched"))
+    assert alone.returncode == 0 and batched.returncode == 0, alone.stderr + batched.stderr
+    assert (tmp_path / "batched" / "test.jsonl").read_text() == (tmp_path / "alone" / "test.jsonl").read_text()
+    assert not (tmp_path / "alone" / "planning_service.json").exists()
+    report = json.loads((tmp_path / "batched" / "planning_service.json").read_text())
+    assert report["starts"] == 1 and report["processes"][0]["requests"] >= 16  # 2 episodes x 8 planning instants
+
+
 def test_driver_reads_its_own_prompts_while_samples_take_another_format(tmp_path, tiny_compact_model):
     """A model trained on compact.yaml collects data for one trained on compact-leader.yaml."""
     out = tmp_path / "data"

@@ -10,28 +10,17 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import torch
 from transformers import DynamicCache, GenerationConfig, LogitsProcessor, LogitsProcessorList, StoppingCriteria
 
+from agent.llm.generation import Generation  # noqa: F401 (the decoders' answer, imported from here too)
 from agent.llm.model import LanguageModel
 
 TOP_P = 0.75
 Stop = str | Callable[[str], bool]
 # (generated ids so far (batch, n), next-token scores (batch, vocab)) -> scores
 LogitsHook = Callable[[torch.LongTensor, torch.FloatTensor], torch.FloatTensor]
-
-
-@dataclass(frozen=True)
-class Generation:
-    """One prompt's output. `latency_s` is the wall time of the call that produced it (the whole batch)."""
-
-    text: str
-    prompt_tokens: int
-    generated_tokens: int
-    latency_s: float
-    finish: str  # "stop" (the caller's criterion), "eos" or "length"
 
 
 class _StopWhen(StoppingCriteria):

@@ -99,7 +99,9 @@ class LeanLlama:
         emb = torch.cat((freqs, freqs), dim=-1)
         self.cos = emb.cos().to(self.dtype).to(self.device)
         self.sin = emb.sin().to(self.dtype).to(self.device)
-        self.mask = torch.ones(capacity, capacity, dtype=torch.bool, device=self.device).tril()
+        causal = torch.ones(capacity, capacity, dtype=torch.bool, device=self.device).tril()
+        self.mask = torch.zeros(capacity, capacity, dtype=self.dtype, device=self.device).masked_fill(
+            ~causal, float("-inf"))  # additive: the same numbers as a boolean mask, without converting it per call
 
     def copy_slot(self, source: int, target: int, length: int) -> None:
         """Copy the first `length` cached tokens of one slot into another (a cached prefix into a new row)."""

@@ -19,11 +19,11 @@ from transformers import AutoModelForCausalLM, AutoTokenizer
 from transformers.utils import logging as hf_logging
 
 from agent.config_files import ConfigError
+from agent.llm.model_prompts import MODEL_PROMPTS, trained_prompts  # noqa: F401 (imported from here too)
 
 ADAPTER_CONFIG = "adapter_config.json"
 ADAPTER_WEIGHTS = "adapter_model.safetensors"
 BASE_IDENTITY = "base_model.json"
-MODEL_PROMPTS = "prompts.yaml"  # the prompts file a model (or adapter) was trained with, kept in its directory
 TOKENIZER_FILE = "tokenizer.json"  # beside an adapter only when its training grew the vocabulary
 PICKLE_SUFFIXES = (".bin", ".pt", ".pth", ".ckpt", ".pkl")
 # config keys that describe how a copy was saved or loaded, not which model it is
@@ -97,12 +97,6 @@ def check_model_dir(path: str | Path) -> Path:
 def _one_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return (text[0] if text else type(exc).__name__)[:200]
-
-
-def trained_prompts(model: str | Path, adapter: str | Path | None = None) -> Path | None:
-    """The prompts file the adapter, else the model, was trained with (None when neither directory has one)."""
-    dirs = [Path(d) for d in (adapter, model) if d is not None]
-    return next((d / MODEL_PROMPTS for d in dirs if (d / MODEL_PROMPTS).is_file()), None)
 
 
 def load_model(path: str | Path, adapter: str | Path | None = None, *, device: str | torch.device | None = None,

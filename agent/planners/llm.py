@@ -153,7 +153,7 @@ class LLMPlanner:
                  limits: KinematicLimits = KinematicLimits(), decoder=None):
         """`decoder` (anything with generate(prompt, draft) -> Generation, such as a planning service's client)
         answers the prompts instead of a model loaded here; `model` and `adapter` then only name the prompts."""
-        from agent.llm.model import trained_prompts
+        from agent.llm.model_prompts import trained_prompts
 
         if mode not in self.MODES:
             raise ValueError(f"unknown LLM planner mode '{mode}' (choose from {', '.join(self.MODES)})")
