@@ -156,7 +156,8 @@ def main() -> int:
     constrained = PoseGrammar.supports(lm.tokenizer)
     others = {}
     if lean and constrained:
-        others = {"before": ConstrainedDecoder(lm, settings, prefix), "no_drafts": lean_decoder(lm, settings, prefix, 0),
+        others = {"before": ConstrainedDecoder(lm, settings, prefix),
+                  "no_drafts": lean_decoder(lm, settings, prefix, draft_tokens=0),
                   "no_prefix_cache": lean_decoder(lm, settings, "")}
     forced = sum(kind == "token" for kind, _ in PoseGrammar(lm.tokenizer, settings).slots()) if constrained else 0
     bound = weight_bound(lm.model)

@@ -6,17 +6,21 @@ ratio is the ceiling that a free planner would reach (simulator, scene extractio
 pass then splits the loop's per-step cost into simulator, scene extraction, planner, follower and monitors.
 
     python benchmarks/bench_loop.py [--net intersection] [--route north_straight] [--seconds 60] [--repeats 3]
+
+On a scenario of one's own, `--net PATH.sumocfg --route auto --depart 300` lets the ego (a route picked from the
+scenario's demand) enter at 300 s, when the network is full, and measures from there.
 """
 from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
 import pstats
 import statistics
 import time
 
-from agent.episode import Episode, EpisodeConfig
-from agent.networks import resolve_network, resolve_route
+from agent.episode import Episode, EpisodeConfig, pick_auto_route
+from agent.networks import EgoRoute, Network, resolve_network, resolve_route
 from agent.planners import make_planner
 from agent.sim import STEP_LENGTH, Simulation
 from agent.types import Plan, Scene
@@ -111,15 +115,29 @@ def profile_parts(config: EpisodeConfig) -> dict[str, float]:
     return out
 
 
+def route_departing(network: Network, route: EgoRoute | None, seed: int, depart: float | None) -> EgoRoute:
+    """The route (for auto, the one an episode would pick from the scenario's demand), departing at
+    `depart` when given."""
+    if route is None:
+        sim = Simulation(network.sumocfg, seed)
+        try:
+            route = pick_auto_route(sim, seed)
+        finally:
+            sim.close()
+    return route if depart is None else dataclasses.replace(route, depart=depart)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--net", default="intersection")
     parser.add_argument("--route", default="north_straight")
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--depart", type=float, default=None, help="sim time (s) at which the ego enters")
     args = parser.parse_args()
     net = resolve_network(args.net)
-    config = EpisodeConfig(net, resolve_route(net, args.route), seed=0, duration=args.seconds)
+    route = route_departing(net, resolve_route(net, args.route), 0, args.depart)
+    config = EpisodeConfig(net, route, seed=0, duration=args.seconds)
     bare, loop, free = [], [], []
     for _ in range(args.repeats):
         bare.append(bare_steps_per_second(config))

@@ -29,8 +29,8 @@ class PlanningActor:
         return self.batching.submit(prompt, draft).result()
 
 
-def start_actors(planning: tuple[str | None, str | None], slots: int) -> dict[str, list[str]]:
-    """Start the planning actors; node id -> the names of its actors."""
+def start_actors(planning: tuple[str | None, str | None], slots: int) -> tuple[dict[str, list[str]], list]:
+    """Start the planning actors; (node id -> the names of its actors, their handles)."""
     import ray
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
@@ -48,7 +48,7 @@ def start_actors(planning: tuple[str | None, str | None], slots: int) -> dict[st
                 scheduling_strategy=NodeAffinitySchedulingStrategy(node_id, soft=False)).remote(*planning, slots))
             actors.setdefault(node_id, []).append(name)
     ray.get([h.__ray_ready__.remote() for h in handles])  # the models are loaded before the episodes start
-    return actors
+    return actors, handles
 
 
 class ActorClient:
@@ -87,10 +87,12 @@ def run_ray(tasks: list[dict[str, Any]], workers: int, timeout: float, address: 
     pending = list(tasks)
     in_flight: dict[Any, tuple[dict, float]] = {}
     service: dict[str, Any] = {}
+    actors: list = []
     try:
         if planning is not None:
             try:
-                service = {TASK_KEY: {"actors": start_actors(planning, workers)}}
+                names, actors = start_actors(planning, workers)
+                service = {TASK_KEY: {"actors": names}}
             except Exception as exc:  # every task is recorded with the reason
                 service = {TASK_KEY: {"error": f"the planning actors did not start: {str(exc).splitlines()[0]}"}}
         while pending or in_flight:
@@ -114,8 +116,7 @@ def run_ray(tasks: list[dict[str, Any]], workers: int, timeout: float, address: 
     finally:
         for ref in in_flight:
             ray.cancel(ref, force=True)
-        for names in service.get(TASK_KEY, {}).get("actors", {}).values():
-            for name in names:
-                ray.kill(ray.get_actor(name))
+        for actor in actors:
+            ray.kill(actor)
         if started_here:
             ray.shutdown()

@@ -6,8 +6,8 @@ models) a row's numbers are the same whether it runs alone or beside other rows,
 the packed matrix has at least MIN_ROWS rows (padding tokens in a scratch slot fill it up; below that torch picks a
 matrix-vector kernel whose sums run in another order), and nothing mixes rows but the matrix products, whose
 per-row results do not depend on the other rows. (With several threads the products split the rows among the
-threads, and a row's last bits may depend on its neighbours.) The model's own weights are used: q/k/v and gate/up are fused into one matrix each and the model's
-modules are pointed at slices of it, so nothing is copied.
+threads, and a row's last bits may depend on its neighbours.) The model's own weights are used: q/k/v and gate/up
+are fused into one matrix each and the model's modules are pointed at slices of it, so nothing is copied.
 """
 from __future__ import annotations
 

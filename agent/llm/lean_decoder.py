@@ -21,7 +21,7 @@ from agent.llm.drafts import NgramDrafts
 from agent.llm.generate import Generation, encode
 from agent.llm.lean import LeanLlama, head_rows
 
-DRAFT_TOKENS = 8  # draft tokens per row and step
+DRAFT_TOKENS = 12  # draft tokens per row and step (8, 12 and 16 measured within the noise of each other; 4 slower)
 PREFIX_SLOT = 0
 
 
