@@ -20,6 +20,11 @@ FORCED, CHOOSE, DONE = "forced", "choose", "done"
 FINISHES = ("stop", "eos", "length")
 
 
+def trajectory_closed(text: str, marker: str) -> bool:
+    """Whether the trajectory list after the marker is closed: a ']]' after the marker's last occurrence."""
+    return marker in text and "]]" in text.rsplit(marker, 1)[1]
+
+
 class ChainThenPoses:
     """A free chain, then the trajectory as PoseGrammar lays it out (the rules of ConstrainedDecoder)."""
 
@@ -53,8 +58,8 @@ class ChainThenPoses:
 
 
 class FreeUntilText:
-    """Free tokens until `done(text)` holds on the decoded answer, an EOS id or `max_new_tokens` (the rules of the
-    stopped free decoding, which checks the text after every token)."""
+    """Free tokens until the decoded answer's trajectory list is closed, an EOS id or `max_new_tokens` (the rules of
+    the stopped free decoding, which checks the text after every token)."""
 
     def __init__(self, tokenizer, eos_ids: Sequence[int], marker: str, max_new_tokens: int = 600):
         self.tokenizer = tokenizer
@@ -63,10 +68,6 @@ class FreeUntilText:
         self.allowed: dict[str, torch.Tensor] = {}
         self.max_tokens = max_new_tokens
 
-    def done(self, text: str) -> bool:
-        """The trajectory list is closed: a ']]' after the marker."""
-        return self.marker in text and "]]" in text.rsplit(self.marker, 1)[1]
-
     def first(self) -> int | str:
         return CHAIN if self.max_tokens > 0 else "length"
 
@@ -74,7 +75,8 @@ class FreeUntilText:
         return (DONE, state) if isinstance(state, str) else (CHOOSE, None)
 
     def after(self, state: int | str, out: Sequence[int]) -> int | str:
-        if "]" in self.tokenizer.decode(out[-1:]) and self.done(self.tokenizer.decode(out, skip_special_tokens=True)):
+        if "]" in self.tokenizer.decode(out[-1:]) and trajectory_closed(
+                self.tokenizer.decode(out, skip_special_tokens=True), self.marker):
             return "stop"
         if out[-1] in self.eos_ids:
             return "eos"

@@ -60,6 +60,13 @@ def encode(lm: LanguageModel, text: str) -> list[int]:
     return lm.tokenizer(text, add_special_tokens=True)["input_ids"]
 
 
+def eos_ids(lm: LanguageModel) -> list[int]:
+    """The ids that end an answer: the tokenizer's EOS and those the model's generation config declares."""
+    declared = lm.model.generation_config.eos_token_id
+    declared = declared if isinstance(declared, list) else [declared]
+    return sorted({lm.tokenizer.eos_token_id, *declared} - {None})
+
+
 def prefix_cache(lm: LanguageModel, ids: list[int]) -> DynamicCache:
     """The key/value cache of a constant prompt prefix (deep-copy it per call: generation extends it)."""
     cache = DynamicCache(config=lm.model.config)
@@ -75,9 +82,7 @@ class Generator:
         self.lm = lm
         tok = lm.tokenizer
         self.pad_id = tok.pad_token_id if tok.pad_token_id is not None else tok.eos_token_id
-        declared = lm.model.generation_config.eos_token_id
-        declared = declared if isinstance(declared, list) else [declared]
-        self.eos_ids = sorted({tok.eos_token_id, *declared} - {None})
+        self.eos_ids = eos_ids(lm)
         self.prefix_ids: list[int] = []
         self.prefix_cache: DynamicCache | None = None
         if prefix:

@@ -18,7 +18,7 @@ import torch
 
 from agent.llm.answers import CHOOSE, DONE, FORCED, ChainThenPoses, FreeUntilText
 from agent.llm.drafts import NgramDrafts
-from agent.llm.generate import Generation, encode
+from agent.llm.generate import Generation, encode, eos_ids
 from agent.llm.lean import LeanLlama, head_rows
 
 DRAFT_TOKENS = 12  # draft tokens per row and step (8, 12 and 16 measured within the noise of each other; 4 slower)
@@ -218,8 +218,5 @@ def lean_decoder(lm, settings, prefix: str = "", draft_tokens: int = DRAFT_TOKEN
     if PoseGrammar.supports(tok):
         rules = ChainThenPoses(PoseGrammar(tok, settings), tok.eos_token_id, max_chain_tokens)
     else:
-        declared = lm.model.generation_config.eos_token_id
-        declared = declared if isinstance(declared, list) else [declared]
-        rules = FreeUntilText(tok, sorted({tok.eos_token_id, *declared} - {None}), settings.output["trajectory"],
-                              max_new_tokens)
+        rules = FreeUntilText(tok, eos_ids(lm), settings.output["trajectory"], max_new_tokens)
     return LeanDecoder(lm, rules, prefix, draft_tokens, slots)

@@ -100,12 +100,12 @@ class _StoppedGenerator:
     def __init__(self, generator, marker: str, max_new_tokens: int = 600):
         self.generator, self.marker, self.max_new_tokens = generator, marker, max_new_tokens
 
-    def _done(self, text: str) -> bool:
-        return self.marker in text and "]]" in text.rsplit(self.marker, 1)[1]
-
     def generate(self, prompt: str, draft: str = ""):
         """The answer (`draft` is for decoders that speculate; this one does not)."""
-        return self.generator.generate(prompt, max_new_tokens=self.max_new_tokens, stop=self._done)[0]
+        from agent.llm.answers import trajectory_closed
+
+        return self.generator.generate(prompt, max_new_tokens=self.max_new_tokens,
+                                       stop=lambda text: trajectory_closed(text, self.marker))[0]
 
 
 def make_decoder(lm, settings, prefix: str = "", slots: int = 1):
