@@ -7,10 +7,11 @@ final-action agreement of the chain, the same errors for a constant-velocity bas
 history pose and now, straight ahead), and how an instruction on speed is followed (the median of the plan's mean
 speed over 8 s divided by the input's speed limit, for the model and for the expert).
 
-Latency, wall clock and CPU time of the thread, in the same run:
+Latency, wall clock and CPU time of the process, in the same run:
 - the planner's decoder on every sample; on the first `--reference` samples, alternated with it, the decoder that
   runs transformers' forward pass once per chosen token (the one before the lean decoder; its answers must be the
-  same token for token), the lean decoder without drafts, and the lean decoder without the prefix cache;
+  same token for token) and, for a tokenizer with number tokens, the lean decoder without drafts and without the
+  prefix cache (a tokenizer without them, such as SmolLM2's, decodes freely up to `--max-new-tokens`);
 - batched: the samples decoded `--batch` at a time (model alone), plans per second;
 - the bound: one pass over all weight matrices for one token (matrix-vector products) and the matrix-product rate
   with 256 tokens; a plan's bound is its changed prompt tokens at that rate plus one matrix-vector pass per chosen
@@ -80,10 +81,10 @@ def episode_order(rows: list[dict], samples: int) -> list[dict]:
 
 
 def timed(call):
-    """(result, wall s, thread CPU s) of call()."""
-    wall, cpu = time.perf_counter(), time.thread_time()
+    """(result, wall s, CPU s of the process, all its threads) of call()."""
+    wall, cpu = time.perf_counter(), time.process_time()
     out = call()
-    return out, time.perf_counter() - wall, time.thread_time() - cpu
+    return out, time.perf_counter() - wall, time.process_time() - cpu
 
 
 def weight_bound(model, repeats: int = 20) -> dict:
@@ -135,13 +136,17 @@ def main() -> int:
     ap.add_argument("--reference", type=int, default=40,
                     help="samples also decoded by the earlier decoders (alternated with the planner's)")
     ap.add_argument("--batch", type=int, default=8, help="prompts per batch in the batched measurement")
+    ap.add_argument("--max-new-tokens", type=int, default=600,
+                    help="free decoding (a tokenizer without number tokens): the longest answer")
     ap.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     ap.add_argument("--json", type=Path, default=None, help="write the results here")
     args = ap.parse_args()
     import torch
 
     from agent.llm.constrained import ConstrainedDecoder, PoseGrammar
+    from agent.llm.generate import Generator
     from agent.llm.lean_decoder import LeanDecoder, lean_decoder
+    from agent.planners.llm import StoppedGenerator
 
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -159,6 +164,10 @@ def main() -> int:
         others = {"before": ConstrainedDecoder(lm, settings, prefix),
                   "no_drafts": lean_decoder(lm, settings, prefix, draft_tokens=0),
                   "no_prefix_cache": lean_decoder(lm, settings, "")}
+    elif lean:
+        decoder = lean_decoder(lm, settings, prefix, max_new_tokens=args.max_new_tokens)
+        others = {"before": StoppedGenerator(Generator(lm, prefix), settings.output["trajectory"],
+                                              args.max_new_tokens)}
     forced = sum(kind == "token" for kind, _ in PoseGrammar(lm.tokenizer, settings).slots()) if constrained else 0
     bound = weight_bound(lm.model)
     model_err, cv_err, agree, failures, model_ratio, expert_ratio = [], [], [], [], [], []
@@ -208,7 +217,7 @@ def main() -> int:
         agree.append(got.chain is not None and truth.chain is not None and got.chain.final == truth.chain.final)
     batched = {}
     if lean:
-        batch = lean_decoder(lm, settings, prefix, slots=args.batch)
+        batch = lean_decoder(lm, settings, prefix, slots=args.batch, max_new_tokens=args.max_new_tokens)
         chunks = [(prompts[k:k + args.batch], drafts[k:k + args.batch]) for k in range(0, len(prompts), args.batch)]
         _, bw, bc = timed(lambda: [batch.generate_batch(p, d) for p, d in chunks])
         batched = {"batch": args.batch, "plans_per_s_wall": len(prompts) / bw, "plans_per_s_cpu": len(prompts) / bc,

@@ -17,7 +17,7 @@ from agent.llm.generate import Generator  # noqa: E402
 from agent.llm.lean import LeanLlama  # noqa: E402
 from agent.llm.lean_decoder import LeanDecoder, lean_decoder  # noqa: E402
 from agent.llm.model import load_model  # noqa: E402
-from agent.planners.llm import DEFAULT_MODEL, _StoppedGenerator, instruction_prefix  # noqa: E402
+from agent.planners.llm import DEFAULT_MODEL, StoppedGenerator, instruction_prefix  # noqa: E402
 
 FIXTURES = Path(__file__).parent / "fixtures"
 COMPACT = load_prompts(REPO_ROOT / "prompts" / "compact.yaml")
@@ -113,7 +113,7 @@ def test_on_a_tiny_bpe_model_free_decoding_matches_transformers_generate(tiny_ba
     lm = load_model(tiny_base, dtype="float32", device="cpu")
     prefix = "Below is an instruction. ### Instruction: plan the ego's trajectory. ### Input:"
     prompts = [prefix + " speed 5.2 m/s, light red. ### Response:", prefix + " speed 1.0 m/s. ### Response:"]
-    reference = _StoppedGenerator(Generator(lm, prefix), "Trajectory:", max_new_tokens=30)
+    reference = StoppedGenerator(Generator(lm, prefix), "Trajectory:", max_new_tokens=30)
     before = [reference.generate(p) for p in prompts]
     rules = FreeUntilText(lm.tokenizer, [lm.tokenizer.eos_token_id], "Trajectory:", max_new_tokens=30)
     lean = LeanDecoder(lm, rules, prefix, slots=2)

@@ -94,7 +94,7 @@ def shield_reason(candidate: dict) -> str | None:
     return None
 
 
-class _StoppedGenerator:
+class StoppedGenerator:
     """Free greedy decoding that stops once the text after the trajectory marker closes its list."""
 
     def __init__(self, generator, marker: str, max_new_tokens: int = 600):
@@ -122,7 +122,7 @@ def make_decoder(lm, settings, prefix: str = "", slots: int = 1):
         return lean_decoder(lm, settings, prefix, slots=slots)
     if PoseGrammar.supports(lm.tokenizer):
         return ConstrainedDecoder(lm, settings, prefix)
-    return _StoppedGenerator(Generator(lm, prefix or None), settings.output["trajectory"])
+    return StoppedGenerator(Generator(lm, prefix or None), settings.output["trajectory"])
 
 
 def load_language_model(model: str | Path, adapter: str | Path | None = None, device: str | None = None,
