@@ -66,8 +66,8 @@ def copy_references(source: Path, target: Path) -> None:
 
 def run_variant(base: Batch, out: Path, refs: Path, workers: int, service: bool) -> dict:
     copy_references(refs, out)
-    batch = Batch(base.suite, base.planners, base.modes, out, workers=workers, model=base.model,
-                  adapter=base.adapter, planning_service=service)
+    batch = Batch(base.suite, base.planners, base.modes, out, workers=workers, timeout=base.timeout,
+                  model=base.model, adapter=base.adapter, planning_service=service)
     memory = PeakMemory()
     t0 = time.perf_counter()
     records = run_batch(batch)
@@ -92,13 +92,14 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=8)
     ap.add_argument("--model", default=None)
     ap.add_argument("--adapter", default=None)
+    ap.add_argument("--timeout", type=float, default=3600.0, help="seconds per episode before it is killed")
     ap.add_argument("--out", type=Path, default=None, help="keep the run folders here (default: a temp dir)")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
     suite = first_per_type(load_suite(args.suite), args.per_type)
     root = args.out or Path(tempfile.mkdtemp(prefix="bench-batched-"))
-    base = Batch(suite, (args.planner,), (args.mode,), root / "references", workers=2, model=args.model,
-                 adapter=args.adapter)
+    base = Batch(suite, (args.planner,), (args.mode,), root / "references", workers=2, timeout=args.timeout,
+                 model=args.model, adapter=args.adapter)
     run_batch(Batch(suite, (), (args.mode,), base.out, workers=2))  # the reference runs only
     load_start = os.getloadavg()[0]
     variants = [run_variant(base, root / f"v{k}", base.out, workers, service)
