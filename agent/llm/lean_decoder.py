@@ -59,8 +59,8 @@ class LeanDecoder:
         self.rules = rules
         self.draft_tokens = draft_tokens
         self.lean = LeanLlama(lm.model, slots + 1)
-        self.heads = {kind: (ids, head_rows(self.lean, ids)) for kind, ids in rules.allowed.items()}
-        self.allowed = {kind: set(ids.tolist()) for kind, ids in rules.allowed.items()}
+        self.heads = {kind: (ids.tolist(), head_rows(self.lean, ids)) for kind, ids in rules.allowed.items()}
+        self.allowed = {kind: set(ids) for kind, (ids, _) in self.heads.items()}
         self.prefix_ids = encode(lm, prefix) if prefix else []
         self.rows: dict[int, _Row] = {}
         self.free = list(range(slots, 0, -1))
@@ -139,7 +139,7 @@ class LeanDecoder:
             offset += len(row.pending) + len(draft)
         choices: dict[tuple[int, int], int] = {}
         for what, where in wanted.items():
-            picked = self._choose(hidden[torch.tensor([h for _, _, h in where])], what)
+            picked = self._choose(hidden[torch.tensor([h for _, _, h in where], device=hidden.device)], what)
             choices.update({(r, j): token for (r, j, _), token in zip(where, picked)})
         finished, kept = [], 0
         for r, (row, (draft, expects)) in enumerate(zip(rows, plans)):
@@ -156,7 +156,7 @@ class LeanDecoder:
         if what is None:
             return self.lean.logits(hidden).argmax(dim=-1).tolist()
         ids, head = self.heads[what]
-        return ids[self.lean.logits(hidden, head).argmax(dim=-1)].tolist()
+        return [ids[i] for i in self.lean.logits(hidden, head).argmax(dim=-1).tolist()]
 
     def _advance(self, row: _Row, draft: list[int], expects: list, choices: dict[int, int]) -> int:
         """Keep the agreed draft tokens and the model's next choice, then the forced tokens after it; returns how
