@@ -73,7 +73,8 @@ class PoseGrammar:
         return all(p in vocab for p in FORCED) and any("." in p and is_number(p) for p in vocab)
 
     def slots(self):
-        """('token', id) for forced tokens and (a key of `allowed`, None) for numbers, in order."""
+        """('token', id) for forced tokens and (kind, None) for numbers, in order; a number's token is one of
+        `allowed[kind]`."""
         numbers = ("progress", "offset") if self.route else ("position", "position", "yaw")
         yield "token", self.newline
         for k in range(PLAN_POSES):
@@ -92,7 +93,9 @@ class _State:
 
 
 class ConstrainedDecoder:
-    """Greedy chain + constrained trajectory for one model; `prefix` (the instruction) is cached once."""
+    """Greedy chain + constrained trajectory for one model through transformers' forward pass, one pass per chosen
+    token; `prefix` (the instruction) is cached once. The decoder of models the lean pass does not compute, and the
+    reference the lean decoder's answers are checked against."""
 
     def __init__(self, lm: LanguageModel, settings: PromptSettings, prefix: str = "", max_chain_tokens: int = 160):
         self.lm = lm
@@ -110,8 +113,9 @@ class ConstrainedDecoder:
         return out.logits[0, -1].float()
 
     @torch.no_grad()
-    def generate(self, prompt: str) -> Generation:
-        """The answer to one prompt (which must start with the cached prefix)."""
+    def generate(self, prompt: str, draft: str = "") -> Generation:
+        """The answer to one prompt (which must start with the cached prefix); `draft` is for decoders that
+        speculate (this one does not)."""
         start = time.perf_counter()
         ids = encode(self.lm, prompt)
         p = len(self.prefix_ids)

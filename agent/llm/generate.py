@@ -10,28 +10,17 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import torch
 from transformers import DynamicCache, GenerationConfig, LogitsProcessor, LogitsProcessorList, StoppingCriteria
 
+from agent.llm.generation import Generation  # noqa: F401 (the decoders' answer, imported from here too)
 from agent.llm.model import LanguageModel
 
 TOP_P = 0.75
 Stop = str | Callable[[str], bool]
 # (generated ids so far (batch, n), next-token scores (batch, vocab)) -> scores
 LogitsHook = Callable[[torch.LongTensor, torch.FloatTensor], torch.FloatTensor]
-
-
-@dataclass(frozen=True)
-class Generation:
-    """One prompt's output. `latency_s` is the wall time of the call that produced it (the whole batch)."""
-
-    text: str
-    prompt_tokens: int
-    generated_tokens: int
-    latency_s: float
-    finish: str  # "stop" (the caller's criterion), "eos" or "length"
 
 
 class _StopWhen(StoppingCriteria):
@@ -71,6 +60,13 @@ def encode(lm: LanguageModel, text: str) -> list[int]:
     return lm.tokenizer(text, add_special_tokens=True)["input_ids"]
 
 
+def eos_ids(lm: LanguageModel) -> list[int]:
+    """The ids that end an answer: the tokenizer's EOS and those the model's generation config declares."""
+    declared = lm.model.generation_config.eos_token_id
+    declared = declared if isinstance(declared, list) else [declared]
+    return sorted({lm.tokenizer.eos_token_id, *declared} - {None})
+
+
 def prefix_cache(lm: LanguageModel, ids: list[int]) -> DynamicCache:
     """The key/value cache of a constant prompt prefix (deep-copy it per call: generation extends it)."""
     cache = DynamicCache(config=lm.model.config)
@@ -86,9 +82,7 @@ class Generator:
         self.lm = lm
         tok = lm.tokenizer
         self.pad_id = tok.pad_token_id if tok.pad_token_id is not None else tok.eos_token_id
-        declared = lm.model.generation_config.eos_token_id
-        declared = declared if isinstance(declared, list) else [declared]
-        self.eos_ids = sorted({tok.eos_token_id, *declared} - {None})
+        self.eos_ids = eos_ids(lm)
         self.prefix_ids: list[int] = []
         self.prefix_cache: DynamicCache | None = None
         if prefix:
