@@ -16,7 +16,8 @@ from tests.synthetic_scenes import scene, vehicle
 pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
-from agent.planners.llm import LLMPlanner, kinematic_violation, reason_kind, stop_poses  # noqa: E402
+from agent.planners.llm import (  # noqa: E402
+    HYBRID_MARGIN, LLMPlanner, kinematic_violation, reason_kind, stop_poses)
 
 
 FIXTURE = Path(__file__).parent / "fixtures" / "leader_samples.jsonl"  # the bundled model's prompt format
@@ -93,13 +94,17 @@ def test_raw_mode_brakes_on_an_unparsable_answer(planner):
     assert plan.poses[-1, 0] == pytest.approx(10.0 ** 2 / (2 * 3.0))
 
 
-def test_hybrid_drives_the_llm_only_when_it_scores_higher(planner):
+def test_hybrid_drives_the_llm_unless_the_rule_plan_is_clearly_better(planner):
     slow_rule = RulePlanner(RulePlannerConfig(speed_fractions=(0.2,)))
     fast = planner(straight(13.0), mode="hybrid")
     fast.rule = slow_rule
     assert fast.plan(scene(speed=13.0)).meta["driven"] == "llm"  # more progress, nothing broken
-    crawl = planner(straight(1.0), mode="hybrid")
-    assert crawl.plan(scene(speed=10.0)).meta["driven"] == "rule"  # a legal but poor trajectory loses
+    near = planner(straight(12.5), mode="hybrid").plan(scene(speed=13.0)).meta
+    assert near["rule_score"] - HYBRID_MARGIN <= near["llm_score"] < near["rule_score"]
+    assert near["driven"] == "llm"  # a little less progress: still the model's plan
+    crawl = planner(straight(1.0), mode="hybrid").plan(scene(speed=10.0)).meta
+    assert crawl["llm_score"] < crawl["rule_score"] - HYBRID_MARGIN
+    assert crawl["driven"] == "rule"  # a legal but poor trajectory loses
 
 
 def test_kinematic_limits():

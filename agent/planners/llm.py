@@ -6,7 +6,8 @@ planner then scores the LLM's trajectory with its own rules (the same roll-out a
 - shield (default): an unparsable answer, a route-relative trajectory whose offsets disagree with the chain's
   lane decision, or a trajectory predicted to collide at fault, leave the drivable area, cross a red stop line or
   exceed the kinematic limits, is replaced by the rule planner's plan for this cycle;
-- hybrid: the LLM's trajectory is one more proposal; whichever scores higher is driven;
+- hybrid: the LLM's trajectory is one more proposal, driven when it passes the shield and scores within
+  HYBRID_MARGIN of the rule planner's best (the model drives unless the rule planner is clearly better);
 - no shield (raw evaluation): the LLM's trajectory is driven whatever it is; an unparsable answer brakes to a stop.
 Each call's prompt/generated tokens, latency, parse result and decision go to Plan.meta; stats() counts them.
 """
@@ -28,6 +29,7 @@ from agent.planners.rule import RulePlanner
 from agent.types import PLAN_TIMES, Plan, Scene
 
 DEFAULT_MODEL = REPO_ROOT / "models" / "sumo-drive-compact"
+HYBRID_MARGIN = 0.15  # hybrid: how far (on the rule planner's 0-1 score) the model's plan may trail its best
 SMALL_MODEL = 50_000_000  # parameters under which CPU inference runs on one thread
 STOP_DECEL = 3.0  # m/s^2: the unshielded planner's answer to an unparsable output
 
@@ -201,7 +203,8 @@ class LLMPlanner:
             reason = kinematic_violation(poses, scene.ego.speed, scene.ego.yaw_rate, self.limits) or \
                 shield_reason(candidate)
         if self.mode == "hybrid":
-            use_llm = poses is not None and reason is None and candidate["beats_best"]
+            use_llm = poses is not None and reason is None and (
+                candidate["beats_best"] or candidate["score"] >= rule_plan.meta["score"] - HYBRID_MARGIN)
         elif self.mode == "shield":
             use_llm = reason is None
         else:
