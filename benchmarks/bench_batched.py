@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from benchmarks.soak_batch import children, rss_mb  # noqa: E402
 from eval.results import read_results  # noqa: E402
 from eval.runner import Batch, run_batch  # noqa: E402
-from eval.scenarios import first_per_type, load_suite  # noqa: E402
+from eval.scenarios.suite import first_per_type, load_suite  # noqa: E402
 
 
 def tree_rss_mb(pid: int) -> float:

@@ -13,7 +13,7 @@ from typing import Any
 
 from agent.config_files import ConfigError
 from eval.net_geometry import net_file_of
-from eval.scenario_networks import resolve_scenario_network
+from eval.scenarios.networks import resolve_scenario_network
 
 TIME_TOLERANCE = 0.05  # s: half a simulation step
 

@@ -17,7 +17,7 @@ from typing import Any, Iterator
 
 from eval.planning_service import REPORT_FILE
 from eval.results import RESULTS_FILE, ResultsLog
-from eval.scenarios import SCENARIO_DURATION, Scenario, Suite
+from eval.scenarios.suite import SCENARIO_DURATION, Scenario, Suite
 from eval.tasks import REFERENCE_HISTORY, REFERENCE_MARGIN
 
 MODES = ("open", "nr", "r")

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from agent.sim import BackgroundRecord, PersonRecord, VehicleRecord
-from eval.scenarios import SCENARIO_DURATION
+from eval.scenarios.suite import SCENARIO_DURATION
 
 MINING_WARMUP = 0.1  # s: a mining log starts right after the ego enters
 REFERENCE_HISTORY = 3.0  # s a reference log starts before its earliest scenario (mining's first candidate time)
@@ -40,7 +40,7 @@ def _config(task: dict, reference_dir: Path | None = None, **kw):
     """The episode of a task; an `auto` route is the one its reference run picked when that is given."""
     from agent.episode import EpisodeConfig
     from agent.networks import AUTO_ROUTE, EgoRoute, resolve_route
-    from eval.scenario_networks import resolve_scenario_network
+    from eval.scenarios.networks import resolve_scenario_network
     net = resolve_scenario_network(task["network"])
     route = resolve_route(net, task["route"])
     if task["route"] == AUTO_ROUTE and reference_dir is not None:
@@ -214,7 +214,7 @@ def run_mining(task: dict) -> dict[str, Any]:
     from agent.episode import Episode
     from agent.episode_log import JsonlEpisodeLog
     from agent.planners import make_planner
-    from eval.mining import LaneSampler, roundabout_edges, tag_log
+    from eval.scenarios.mining import LaneSampler, roundabout_edges, tag_log
     cfg = _config(task, duration=MINING_DURATION, warmup=MINING_WARMUP)
     buf, lanes = io.StringIO(), LaneSampler()
     result = Episode(cfg, make_planner("expert"), (JsonlEpisodeLog(buf), lanes)).run()

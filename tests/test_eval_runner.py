@@ -8,7 +8,7 @@ import time
 import pytest
 
 from eval.results import read_results
-from eval.scenarios import Suite, load_suite, save_suite
+from eval.scenarios.suite import Suite, load_suite, save_suite
 from tests.conftest import REPO, run_cli
 
 SMOKE = load_suite("smoke")

@@ -5,8 +5,8 @@ from collections import Counter
 import pytest
 
 from agent.config_files import ConfigError
-from eval import mining
-from eval.scenarios import Scenario, Suite, first_per_type, load_suite, of_types, save_suite
+from eval.scenarios import mining
+from eval.scenarios.suite import Scenario, Suite, first_per_type, load_suite, of_types, save_suite
 
 
 def test_random_suite_has_ten_of_each_of_at_least_ten_types():
@@ -122,7 +122,7 @@ def test_the_bundled_hard_suite_has_the_random_suites_types_and_sizes():
 
 
 def test_hardest_takes_the_lowest_scores_and_leaves_out_failed_runs():
-    from eval.suite_builder import hardest
+    from eval.scenarios.suite_builder import hardest
     pool = Suite("pool", "", tuple(Scenario("starting_left_turn", "grid", "zigzag", seed, 200.0) for seed in range(4)))
     records = [{"kind": "episode", "scenario_id": sc.id, "status": "ok", "scores": {"cls": cls}}
                for sc, cls in zip(pool.scenarios, (0.9, 0.5, 0.7, 0.0))]

@@ -8,9 +8,9 @@ import sys
 import pytest
 
 from agent.config_files import ConfigError
-from eval import scenario_networks
-from eval.mining import SCENARIO_TYPES
-from eval.scenarios import load_suite
+from eval.scenarios import networks
+from eval.scenarios.mining import SCENARIO_TYPES
+from eval.scenarios.suite import load_suite
 from tests.conftest import GENERATED_SEEDS, REPO
 
 
@@ -18,10 +18,10 @@ def test_the_unseen_suite_names_only_held_out_networks_and_real_scenarios():
     from eval.netgen.generator import is_held_out
 
     suite = load_suite("unseen")
-    generated = [sc for sc in suite.scenarios if sc.network.startswith(scenario_networks.GENERATED)]
-    real = [sc for sc in suite.scenarios if sc.network.startswith(scenario_networks.REAL)]
+    generated = [sc for sc in suite.scenarios if sc.network.startswith(networks.GENERATED)]
+    real = [sc for sc in suite.scenarios if sc.network.startswith(networks.REAL)]
     assert len(generated) + len(real) == len(suite.scenarios) and generated and real
-    seeds = {int(sc.network.removeprefix(scenario_networks.GENERATED).partition("#")[0]) for sc in generated}
+    seeds = {int(sc.network.removeprefix(networks.GENERATED).partition("#")[0]) for sc in generated}
     assert all(is_held_out(s) for s in seeds) and len(seeds) >= 10
     assert all(sc.route == "auto" for sc in real)
     assert len(suite.types()) >= 10 and set(suite.types()) <= set(SCENARIO_TYPES)
@@ -30,24 +30,24 @@ def test_the_unseen_suite_names_only_held_out_networks_and_real_scenarios():
 def test_a_rebuilt_network_is_checked_against_the_suites_digest(generated_networks, monkeypatch):
     seed = GENERATED_SEEDS[0]
     folder = generated_networks[seed]
-    monkeypatch.setattr(scenario_networks, "generated_cache", lambda held_out: folder.parent)
-    spec = scenario_networks.generated_spec(seed, folder)
-    network = scenario_networks.resolve_scenario_network(spec)
+    monkeypatch.setattr(networks, "generated_cache", lambda held_out: folder.parent)
+    spec = networks.generated_spec(seed, folder)
+    network = networks.resolve_scenario_network(spec)
     assert network.name == spec and network.sumocfg == folder / f"{folder.name}.sumocfg" and network.routes
     with pytest.raises(ConfigError, match="rebuild the suite"):
-        scenario_networks.resolve_scenario_network(f"generated:{seed}#000000000000")
+        networks.resolve_scenario_network(f"generated:{seed}#000000000000")
 
 
 def test_a_real_scenario_is_copied_before_sumo_writes_beside_it():
-    source = scenario_networks.scenarios_dir() / "TAVF-Hamburg"
+    source = networks.scenarios_dir() / "TAVF-Hamburg"
     if not source.is_dir():
         pytest.skip(f"no real scenarios at {source} (set SUMO_DRIVE_SCENARIOS)")
-    cfg = scenario_networks.real_sumocfg("TAVF-Hamburg")
+    cfg = networks.real_sumocfg("TAVF-Hamburg")
     assert cfg.parent != source and cfg.name == "run_simulation.sumocfg"
     assert sorted(p.name for p in cfg.parent.iterdir()) == sorted(p.name for p in source.iterdir())
     assert os.access(cfg.parent, os.W_OK)
     with pytest.raises(ConfigError, match="real scenario 'nowhere'"):
-        scenario_networks.real_sumocfg("nowhere")
+        networks.real_sumocfg("nowhere")
 
 
 AUTO_ROUTE_SCRIPT = """

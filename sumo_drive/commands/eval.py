@@ -9,7 +9,7 @@ from pathlib import Path
 
 from agent.config_files import ConfigError
 from agent.planners import LLM_PLANNERS, PLANNER_NAMES
-from eval.scenario_networks import GENERATED
+from eval.scenarios.networks import GENERATED
 from sumo_drive.commands.common import add_model_arguments, count, parse_seeds, positive
 
 MODE_CHOICES = ("open", "nr", "r", "all")
@@ -17,7 +17,8 @@ MODE_CHOICES = ("open", "nr", "r", "all")
 
 def add_parser(sub) -> None:
     p = sub.add_parser("eval", help="evaluate planners on a scenario suite (OLS / NR-CLS / R-CLS)")
-    p.add_argument("--suite", default="smoke", help="suite name in eval/suites/ or a .yaml path (default: smoke)")
+    p.add_argument("--suite", default="smoke",
+                   help="suite name in eval/scenarios/suites/ or a .yaml path (default: smoke)")
     p.add_argument("--planner", default="rule",
                    help="planner(s), comma-separated: rule, expert, constant, llm, llm-raw, hybrid")
     add_model_arguments(p, shield_flag=False)
@@ -36,12 +37,13 @@ def add_parser(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--compare", nargs="+", type=Path, metavar="RUN", help="print runs' tables side by side")
     p.add_argument("--build-suites", action="store_true",
-                   help="regenerate eval/suites/ (mining runs, rule-planner runs for sumo14-hard) under --out")
+                   help="regenerate eval/scenarios/suites/ (mining runs, rule-planner runs for sumo14-hard) "
+                        "under --out")
     p.add_argument("--seeds", default="0-9", help="seeds mined by --build-suites (default 0-9)")
     p.add_argument("--no-hard", action="store_true", help="with --build-suites: leave sumo14-hard.yaml as it is")
     p.add_argument("--build-unseen", action="store_true",
-                   help="regenerate eval/suites/unseen.yaml (held-out generated networks and the real scenarios; "
-                        "mining runs under --out)")
+                   help="regenerate eval/scenarios/suites/unseen.yaml (held-out generated networks and the real "
+                        "scenarios; mining runs under --out)")
 
 
 def _modes(text: str) -> tuple[str, ...]:
@@ -108,7 +110,7 @@ def main(args) -> int:
     if args.backend == "ray" and importlib.util.find_spec("ray") is None:
         raise ConfigError("--backend ray needs Ray: pip install 'sumo-drive[ray]'")
     if args.build_suites:
-        from eval.suite_builder import build_suites
+        from eval.scenarios.suite_builder import build_suites
         seeds = parse_seeds(args.seeds, "--seeds")
         out = _writable(args.out)
         with _Bar(args.quiet) as bar:
@@ -117,14 +119,14 @@ def main(args) -> int:
             print(f"{name}: {len(suite.scenarios)} scenarios, {len(suite.types())} types")
         return 0
     if args.build_unseen:
-        from eval.unseen_suite import build_unseen
+        from eval.scenarios.unseen_suite import build_unseen
         out = _writable(args.out)
         with _Bar(args.quiet) as bar:
             suite = build_unseen(out, args.workers, args.timeout, progress=bar)
         print(f"{suite.name}: {len(suite.scenarios)} scenarios, {len(suite.types())} types")
         return 0
     from eval.runner import MODES, Batch, run_batch
-    from eval.scenarios import first_per_type, load_suite, of_types
+    from eval.scenarios.suite import first_per_type, load_suite, of_types
     suite = load_suite(args.suite)
     if args.types is not None:
         suite = of_types(suite, [t.strip() for t in args.types.split(",") if t.strip()])

@@ -1,5 +1,5 @@
 """Scenarios and suites: a scenario is (network, route, seed, start time) driven for 15 s at 10 Hz; a suite is a
-frozen YAML list of them with a scenario type each (see eval/suites/)."""
+frozen YAML list of them with a scenario type each (see eval/scenarios/suites/)."""
 from __future__ import annotations
 
 import json
@@ -83,7 +83,7 @@ def _scenario_nodes(path: Path):
 
 
 def load_suite(spec: str | Path) -> Suite:
-    """A suite by name (eval/suites/NAME.yaml) or by path; one-line ConfigError naming the file and line."""
+    """A suite by name (eval/scenarios/suites/NAME.yaml) or by path; one-line ConfigError naming the file and line."""
     path = Path(spec)
     if path.suffix not in (".yaml", ".yml"):
         if not (SUITES_DIR / f"{spec}.yaml").is_file():

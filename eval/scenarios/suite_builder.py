@@ -8,11 +8,11 @@ import random
 from pathlib import Path
 from typing import Callable
 
-from eval.mining import SCENARIO_TYPES
+from eval.scenarios.mining import SCENARIO_TYPES
 from eval.report import episode_value
 from eval.results import RESULTS_FILE, ResultsLog
 from eval.runner import Batch, run_batch, run_tasks
-from eval.scenarios import SUITES_DIR, Scenario, Suite, save_suite
+from eval.scenarios.suite import SUITES_DIR, Scenario, Suite, save_suite
 
 PER_TYPE = 10
 HARD_POOL = 2  # the hard suite chooses from HARD_POOL x PER_TYPE candidates per type

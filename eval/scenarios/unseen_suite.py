@@ -7,9 +7,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
-from eval.mining import SCENARIO_TYPES
-from eval.scenarios import SUITES_DIR, Suite, save_suite
-from eval.suite_builder import HEADER, mine, sample
+from eval.scenarios.mining import SCENARIO_TYPES
+from eval.scenarios.suite import SUITES_DIR, Suite, save_suite
+from eval.scenarios.suite_builder import HEADER, mine, sample
 
 NET_COUNT = 40  # held-out seeds HELD_OUT_FIRST ... + 39: five networks of each layout kind
 MINING_SEEDS = [0]  # SUMO seeds mined per generated network
@@ -32,7 +32,7 @@ def generated_targets(workers: int, progress: Callable | None = None) -> list[tu
     from agent.networks import load_bundled
     from eval.netgen.batch import generate_many
     from eval.netgen.generator import network_name
-    from eval.scenario_networks import generated_cache, generated_spec
+    from eval.scenarios.networks import generated_cache, generated_spec
 
     seeds = net_seeds()
     out = generated_cache(held_out=True)
