@@ -24,8 +24,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from benchmarks.soak_batch import children, rss_mb  # noqa: E402
-from eval.results import read_results  # noqa: E402
-from eval.runner import Batch, run_batch  # noqa: E402
+from eval.jobs.results import read_results  # noqa: E402
+from eval.jobs.runner import Batch, run_batch  # noqa: E402
 from eval.scenarios.suite import first_per_type, load_suite  # noqa: E402
 
 

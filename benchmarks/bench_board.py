@@ -49,8 +49,8 @@ def build(run_dirs: list[str], out: Path, workers: int) -> tuple[float, float]:
 def scaled_run(run: Path, n: int, out: Path) -> Path:
     """An eval run folder of n episode records: the run's own, repeated with their scenario's start time shifted
     by 1000 s per repetition; episode folders and references are symbolic links to the run's."""
-    from eval.results import RESULTS_FILE, read_results
-    from eval.runner import episode_dir
+    from eval.jobs.results import RESULTS_FILE, read_results
+    from eval.jobs.runner import episode_dir
     records = read_results(run / RESULTS_FILE)
     episodes = [r for r in records if r.get("kind") == "episode"]
     shutil.rmtree(out, ignore_errors=True)

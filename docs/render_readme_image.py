@@ -46,7 +46,7 @@ def main() -> int:
 
     from eval.net_geometry import load_net_geometry
     from eval.render import FrameRenderer
-    from eval.run_log import load_run
+    from eval.jobs.run_log import load_run
     from sumo_drive.cli import main as cli
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -20,7 +20,7 @@ from agent.episode_log import JsonlEpisodeLog
 from agent.sim import STEP_LENGTH
 from eval.net_geometry import load_net_geometry
 from eval.render import FrameRenderer
-from eval.run_log import EpisodeRun
+from eval.jobs.run_log import EpisodeRun
 
 FRAME_FORMATS = (".png",)
 ANIMATION_FORMATS = (".gif", ".mp4")

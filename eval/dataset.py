@@ -8,7 +8,7 @@ episode (its 8 s future) exist.
 On-policy data (DAgger): with a `driver` model, the model drives the ego alone (no shield) and every planning instant
 is a sample labelled with the rule planner's plan for that scene, so the data show the states the model's own
 mistakes lead to and how to get out of them. The driver reads its own prompts; the samples are written in the job's.
-With several workers the driver's model sits in one planning service (eval.planning_service) that batches the
+With several workers the driver's model sits in one planning service (eval.jobs.planning_service) that batches the
 calls of all running episodes.
 
 Each episode's samples go to `episodes/NET__sSEED.jsonl` under the output folder as it finishes, so a rerun with the
@@ -263,9 +263,9 @@ def write_shard(job: DatasetJob, network: Network, seed: int, records: list[dict
 
 
 def run_episode_task(task: dict) -> dict:
-    """One episode as a worker-pool task (eval.tasks.execute); its LLM driver asks the planning service if the
+    """One episode as a worker-pool task (eval.jobs.tasks.execute); its LLM driver asks the planning service if the
     task names one."""
-    from eval.planning_service import client_for
+    from eval.jobs.planning_service import client_for
 
     return run_episode((task["job"], task["network"], task["seed"]), client_for(task))
 
@@ -287,8 +287,8 @@ def drive_episodes(job: DatasetJob, todo: list[tuple[Network, int]], progress=No
     """Run the missing episodes on `job.workers` processes (libsumo: one simulation per process); with several, an
     LLM driver decodes in one planning service that batches the episodes' calls. An episode whose worker crashed,
     timed out or raised gets a shard without samples that says so."""
-    from eval.planning_service import REPORT_FILE, ServiceProcess
-    from eval.pool import run_local
+    from eval.jobs.planning_service import REPORT_FILE, ServiceProcess
+    from eval.jobs.pool import run_local
 
     results = []
     if job.workers <= 1:

@@ -10,8 +10,8 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from eval.results import RESULTS_FILE, read_results
-from eval.runner import episode_dir
+from eval.jobs.results import RESULTS_FILE, read_results
+from eval.jobs.runner import episode_dir
 
 COLUMNS = (("OLS", "open", "ols"), ("NR-CLS", "nr", "cls"), ("R-CLS", "r", "cls"),
            ("NR-CLS (TL)", "nr", "cls_tl"), ("R-CLS (TL)", "r", "cls_tl"))
@@ -130,7 +130,7 @@ def write_figures(records: list[dict], out: Path, gifs: bool = False, n_worst: i
             continue
         if gifs:
             from eval.animate import render_episode
-            from eval.run_log import load_run
+            from eval.jobs.run_log import load_run
             for row in worst_scenarios(rows, "CLS", n_worst):
                 if row["run_dir"]:
                     row["gif"] = str(Path(row["run_dir"]) / "episode.gif")

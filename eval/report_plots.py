@@ -141,7 +141,7 @@ def _thumbnail(row: Row, path: Path) -> Path | None:
 
     from eval.net_geometry import load_net_geometry
     from eval.render import ALERT_KINDS, FrameRenderer
-    from eval.run_log import load_run
+    from eval.jobs.run_log import load_run
     run = load_run(Path(row["run_dir"]))
     i = next((k for k, r in enumerate(run.rows) if any(e.get("kind") in ALERT_KINDS for e in r.get("events", ()))),
              len(run.rows) - 1)

@@ -6,7 +6,7 @@ import json
 import math
 from pathlib import Path
 
-from eval.runner import episode_dir
+from eval.jobs.runner import episode_dir
 from eval.scores import closed_loop
 
 START = 100.0  # s

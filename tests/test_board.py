@@ -126,7 +126,7 @@ def test_map_is_the_network_simplified_within_its_bounds():
 
 def test_one_unreadable_log_leaves_that_episode_without_replay_only(tmp_path):
     a = board_runs.eval_run(tmp_path / "A")
-    from eval.runner import episode_dir
+    from eval.jobs.runner import episode_dir
     (episode_dir(a, "rule", "nr", HIT) / "log.jsonl").write_text("{not json\n")
     summary = build_site([a], tmp_path / "site")
     index = read_data(tmp_path / "site" / "data" / "index.js")

@@ -4,7 +4,7 @@ import json
 import pytest
 
 from eval import report
-from eval.runner import episode_dir
+from eval.jobs.runner import episode_dir
 
 
 def _record(planner, mode, scenario, cls, kind="episode", status="ok"):

@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from eval.results import read_results
+from eval.jobs.results import read_results
 from eval.scenarios.suite import Suite, load_suite, save_suite
 from tests.conftest import REPO, run_cli
 
@@ -111,7 +111,7 @@ def test_a_local_ray_instance_binds_to_loopback(monkeypatch):
         is_initialized=lambda: False, init=lambda **kw: calls.setdefault("init", kw),
         remote=lambda **kw: (lambda fn: fn), shutdown=lambda: calls.setdefault("shutdown", True))
     monkeypatch.setitem(sys.modules, "ray", fake)
-    from eval.ray_backend import run_ray
+    from eval.jobs.ray_backend import run_ray
 
     assert list(run_ray([], workers=2, timeout=1.0)) == []
     assert calls["init"]["_node_ip_address"] == "127.0.0.1" and calls["init"]["include_dashboard"] is False

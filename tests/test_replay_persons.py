@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from agent.sim import PersonRecord, VehicleRecord
-from eval.tasks import BackgroundFormatError, read_background, write_background
+from eval.jobs.tasks import BackgroundFormatError, read_background, write_background
 from tests.conftest import REPO
 
 # intersection/north_right seed 1 (a scenario of the sumo14-random suite): pedestrians cross in front of the ego
@@ -17,7 +17,7 @@ LOG_FROM, UNTIL = SCENARIO["start"] - 3.0, 234
 
 
 def execute(task: dict) -> dict:
-    code = "import json, sys; from eval.tasks import execute; print(json.dumps(execute(json.loads(sys.argv[1]))))"
+    code = "import json, sys; from eval.jobs.tasks import execute; print(json.dumps(execute(json.loads(sys.argv[1]))))"
     result = subprocess.run([sys.executable, "-c", code, json.dumps(task)], capture_output=True, text=True, cwd=REPO,
                             timeout=600)
     assert result.returncode == 0, result.stderr
@@ -63,7 +63,7 @@ REPLAY_ALL_PERSONS = """
 import json, math, sys
 from agent.networks import resolve_network
 from agent.sim import STEP_LENGTH, PersonRecord, Simulation
-from eval.tasks import read_background
+from eval.jobs.tasks import read_background
 background = read_background(sys.argv[1])
 worst, compared, steps = 0.0, 0, 0
 with Simulation(resolve_network("intersection").sumocfg, 1, demand_vehicles=False) as sim:

@@ -53,7 +53,7 @@ def test_a_real_scenario_is_copied_before_sumo_writes_beside_it():
 AUTO_ROUTE_SCRIPT = """
 import json, sys
 from pathlib import Path
-from eval.tasks import execute
+from eval.jobs.tasks import execute
 out = Path(sys.argv[1])
 ref = {"kind": "reference", "network": "intersection", "route": "auto", "seed": 3, "log_from": 25.0, "until": 50,
        "dir": str(out / "ref")}

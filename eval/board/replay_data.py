@@ -50,7 +50,7 @@ def delta(values: list[int], stride: int = 1) -> list[int]:
 
 
 def encode_episode(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """The replay of one episode's log rows (eval/run_log.read_rows)."""
+    """The replay of one episode's log rows (eval/jobs/run_log.read_rows)."""
     agent_index: dict[str, int] = {}
     agents: dict[str, list] = {"id": [], "cat": [], "len": [], "wid": []}
     open_tracks: dict[int, list[int]] = {}  # agent -> its track, while it was in view on the previous step

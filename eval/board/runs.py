@@ -14,9 +14,9 @@ from typing import Any
 from agent.config_files import ConfigError
 from agent.networks import resolve_network
 from eval.net_geometry import net_file_of
-from eval.results import RESULTS_FILE, read_results
-from eval.run_log import episode_dirs, find_expert, load_run, read_json
-from eval.runner import episode_dir
+from eval.jobs.results import RESULTS_FILE, read_results
+from eval.jobs.run_log import episode_dirs, find_expert, load_run, read_json
+from eval.jobs.runner import episode_dir
 
 RUN_MODE = "run"  # the mode of a `run --out` episode: the planner drove among SUMO's reactive traffic
 RUN_TYPE = "drive"  # its scenario type (a run has none)
@@ -104,7 +104,7 @@ def _eval_run(path: Path, label: str) -> Run:
         raise ConfigError(f"{path / RESULTS_FILE}: no records")
     references = _reference_index(path)
     entries = []
-    first: dict[str, dict] = {}  # the first record of a key counts, as for the batch runner (eval/results.py)
+    first: dict[str, dict] = {}  # the first record of a key counts, as for the batch runner (eval/jobs/results.py)
     for rec in records:
         if rec.get("kind") == "episode":
             first.setdefault(rec["key"], rec)

@@ -26,7 +26,7 @@ from eval.board.map_data import encode_map, map_key
 from eval.board.overview import CHECKS, event_counts, failed_checks, failure_counts, run_tables, score
 from eval.board.replay_data import CATEGORIES, STATES, encode_episode, encode_track, thumbnail_path
 from eval.board.runs import Entry, Run, network_file, read_runs
-from eval.run_log import read_json, read_rows
+from eval.jobs.run_log import read_json, read_rows
 
 STATIC = Path(__file__).resolve().parent / "static"
 INDEX = Path("data") / "index.js"

@@ -125,7 +125,7 @@ def main(args) -> int:
             suite = build_unseen(out, args.workers, args.timeout, progress=bar)
         print(f"{suite.name}: {len(suite.scenarios)} scenarios, {len(suite.types())} types")
         return 0
-    from eval.runner import MODES, Batch, run_batch
+    from eval.jobs.runner import MODES, Batch, run_batch
     from eval.scenarios.suite import first_per_type, load_suite, of_types
     suite = load_suite(args.suite)
     if args.types is not None:
@@ -146,7 +146,7 @@ def main(args) -> int:
                   timeout=args.timeout, model=args.model, adapter=args.adapter)
     with _Bar(args.quiet) as bar:
         records = run_batch(batch, bar)
-    from eval.results import RESULTS_FILE, read_results
+    from eval.jobs.results import RESULTS_FILE, read_results
     everything = {r["key"]: r for r in read_results(out / RESULTS_FILE)}  # earlier batches in this run folder too
     everything.update({r["key"]: r for r in records})
     tables = report.write_reports(list(everything.values()), out)

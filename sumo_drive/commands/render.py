@@ -35,7 +35,7 @@ def add_parser(sub) -> None:
 
 def main(args) -> int:
     from eval.animate import check_output
-    from eval.run_log import find_expert, load_run
+    from eval.jobs.run_log import find_expert, load_run
 
     check_output(args.out)
     animation = args.out.suffix.lower() != ".png"

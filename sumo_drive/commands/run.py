@@ -150,7 +150,7 @@ def report(rows: list, interrupted: bool, args) -> int:
 def _drive_one(config, planner, args, out_dir: Path | None, single: bool, progress, interrupted):
     from agent.episode import Episode, write_outputs
     from agent.episode_log import JsonlEpisodeLog
-    from eval.run_log import episode_title
+    from eval.jobs.run_log import episode_title
 
     title = episode_title(config.network.name, config.ego_vehicle or (config.route.name if config.route else "auto"),
                           planner.name, config.seed)

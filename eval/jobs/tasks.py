@@ -175,7 +175,7 @@ def run_episode(task: dict) -> dict[str, Any]:
     from agent.episode import Episode
     from agent.episode_log import JsonlEpisodeLog
     from agent.planners import LLM_PLANNERS, make_planner
-    from eval.planning_service import client_for
+    from eval.jobs.planning_service import client_for
     from eval.scores import score_episode
     sc, mode, ref_dir = task["scenario"], task["mode"], Path(task["reference_dir"])
     ref_rows = read_rows(ref_dir / "log.jsonl")

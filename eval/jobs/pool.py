@@ -1,10 +1,10 @@
 """Local backend: worker processes (spawned, so no simulator state is inherited), one task at a time each.
 
-Each worker runs `eval.tasks.execute` for the tasks it is sent; every task starts its own libsumo simulation and
+Each worker runs `eval.jobs.tasks.execute` for the tasks it is sent; every task starts its own libsumo simulation and
 closes it. A worker is replaced after `tasks_per_worker` tasks, after an error result, when it dies (the task is
 recorded as a crash) and when a task runs past the timeout (killed, recorded as a timeout). Workers die with the
 parent (Linux parent-death signal), so a killed batch leaves nothing running. `prepare(task)` gives what a worker is
-sent for a task (the task with the planning service's address, eval.planning_service); the task itself is yielded.
+sent for a task (the task with the planning service's address, eval.jobs.planning_service); the task itself is yielded.
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def die_with_parent() -> None:
 def _worker_main(conn) -> None:
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    from eval.tasks import execute
+    from eval.jobs.tasks import execute
     while True:
         try:
             task = conn.recv()

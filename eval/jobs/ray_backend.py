@@ -12,7 +12,7 @@ import os
 import time
 from typing import Any, Iterator
 
-from eval.planning_service import TASK_KEY, PlanningServiceError
+from eval.jobs.planning_service import TASK_KEY, PlanningServiceError
 
 POLL = 0.5  # s
 ACTOR_PREFIX = "sumo-drive-planning"
@@ -22,7 +22,7 @@ class PlanningActor:
     """The planning service in a Ray actor (threaded: every episode's call waits in its own thread)."""
 
     def __init__(self, model: str | None, adapter: str | None, slots: int):
-        from eval.planning_service import BatchingDecoder, load_planning_model
+        from eval.jobs.planning_service import BatchingDecoder, load_planning_model
         self.batching = BatchingDecoder(load_planning_model(model, adapter, slots))
 
     def generate(self, prompt: str, draft: str = ""):
@@ -74,7 +74,7 @@ def run_ray(tasks: list[dict[str, Any]], workers: int, timeout: float, address: 
             planning: tuple[str | None, str | None] | None = None) -> Iterator[tuple[dict, dict]]:
     import ray
 
-    from eval.tasks import execute
+    from eval.jobs.tasks import execute
 
     started_here = not ray.is_initialized()
     if started_here:

@@ -2,10 +2,10 @@
 
 First the reference runs (SUMO drives each network / route / seed of the suite once, recording the expert log and
 the background), then one episode per scenario, planner and mode. Every finished job is appended to
-`OUT/results.jsonl` at once (see eval/results.py); a rerun skips the jobs recorded there. A job that fails, crashes
+`OUT/results.jsonl` at once (see eval/jobs/results.py); a rerun skips the jobs recorded there. A job that fails, crashes
 or times out is recorded with its reason and the batch goes on; scenarios whose reference failed are recorded as
 errors without running. With several workers, the LLM planners of all running episodes decode in one planning
-service (eval.planning_service), which batches their calls.
+service (eval.jobs.planning_service), which batches their calls.
 """
 from __future__ import annotations
 
@@ -15,10 +15,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
-from eval.planning_service import REPORT_FILE
-from eval.results import RESULTS_FILE, ResultsLog
+from eval.jobs.planning_service import REPORT_FILE
+from eval.jobs.results import RESULTS_FILE, ResultsLog
 from eval.scenarios.suite import SCENARIO_DURATION, Scenario, Suite
-from eval.tasks import REFERENCE_HISTORY, REFERENCE_MARGIN
+from eval.jobs.tasks import REFERENCE_HISTORY, REFERENCE_MARGIN
 
 MODES = ("open", "nr", "r")
 PLAN_HORIZON = 8.0  # s of expert future an open-loop plan is compared with
@@ -97,7 +97,7 @@ def _record(task: dict, result: dict) -> dict[str, Any]:
 
 
 def batches_planning(tasks: list[dict], batch: Batch) -> bool:
-    """Whether the LLM planners of these tasks decode in one planning service (eval.planning_service): when
+    """Whether the LLM planners of these tasks decode in one planning service (eval.jobs.planning_service): when
     several episodes run at once and one of them plans with an LLM."""
     from agent.planners import LLM_PLANNERS
     return (batch.planning_service and batch.workers > 1
@@ -110,12 +110,12 @@ def run_tasks(tasks: list[dict], batch: Batch) -> Iterator[tuple[dict, dict]]:
         return
     planning = batches_planning(tasks, batch)
     if batch.backend == "ray":
-        from eval.ray_backend import run_ray
+        from eval.jobs.ray_backend import run_ray
         yield from run_ray(tasks, batch.workers, batch.timeout, batch.address,
                            (batch.model, batch.adapter) if planning else None)
         return
-    from eval.planning_service import ServiceProcess
-    from eval.pool import run_local
+    from eval.jobs.planning_service import ServiceProcess
+    from eval.jobs.pool import run_local
     service = ServiceProcess(batch.model, batch.adapter, slots=batch.workers) if planning else None
     try:
         yield from run_local(tasks, batch.workers, batch.timeout, prepare=service.attach if service else None)

@@ -7,7 +7,7 @@ answers it as soon as it is done; a request's answer is the same as the planner'
 
 Locally the service is a process with a Unix socket (ServiceProcess: started by the batch, dies with it, started
 again when it died; an episode whose service died ends with an error, recorded like any failed job). With Ray it
-is an actor per node (eval.ray_backend). Requests are (prompt, draft); answers are ('ok', Generation) or
+is an actor per node (eval.jobs.ray_backend). Requests are (prompt, draft); answers are ('ok', Generation) or
 ('error', message).
 """
 from __future__ import annotations
@@ -134,7 +134,7 @@ def _serve_connection(conn, batching: BatchingDecoder) -> None:
 
 
 def _service_main(address: str, authkey: bytes, model: str | None, adapter: str | None, slots: int, ready) -> None:
-    from eval.pool import die_with_parent
+    from eval.jobs.pool import die_with_parent
 
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch's to handle
@@ -248,6 +248,6 @@ def client_for(task: dict[str, Any]):
     if "error" in info:
         raise PlanningServiceError(info["error"])
     if "actors" in info:
-        from eval.ray_backend import ActorClient
+        from eval.jobs.ray_backend import ActorClient
         return ActorClient(info["actors"])
     return ServiceClient(info["address"], info["authkey"])
