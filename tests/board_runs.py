@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from eval.jobs.runner import episode_dir
-from eval.scores import closed_loop
+from eval.scoring.scores import closed_loop
 
 START = 100.0  # s
 STEPS = 40  # 4 s of log

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from eval import scores
+from eval.scoring import scores
 
 PERFECT = {"at_fault_collisions": 0, "drivable_area_compliant": True, "driving_direction_compliance": 1.0,
            "ttc_compliant": True, "speed_limit_compliance": 1.0, "comfortable": True, "red_light_crossings": 0}

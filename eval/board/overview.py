@@ -1,7 +1,7 @@
 """What the overview and the scenario table show: per run the score tables of eval/report.py, per episode its
 score and the closed-loop checks it fails, and per (run, planner, mode) how many scenarios fail each check.
 
-A check fails where its factor in the closed-loop score (eval/scores.py) is below 1, so the board counts exactly
+A check fails where its factor in the closed-loop score (eval/scoring/scores.py) is below 1, so the board counts exactly
 what the scores punish. Open-loop episodes fail none: SUMO drove, the planner only planned."""
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Run folders as board entries: every episode of an `eval --out` folder (from its results.jsonl) or of a
 `run --out` folder (one episode, or one per sub-folder), with where its log and its expert's log live.
 
-Nothing is driven or re-scored here except the closed-loop score of a `run --out` episode, which `eval.scores`
+Nothing is driven or re-scored here except the closed-loop score of a `run --out` episode, which `eval.scoring.scores`
 computes from its metrics (against the expert's progress when an expert log lies next to it)."""
 from __future__ import annotations
 
@@ -134,7 +134,7 @@ def _scenario_fields(scenario_id: str) -> dict[str, Any]:
 
 
 def _drive_run(path: Path, label: str) -> Run:
-    from eval.scores import closed_loop, expert_progress
+    from eval.scoring.scores import closed_loop, expert_progress
     entries = []
     for folder in episode_dirs(path):
         m, status, expert, scores = {}, "ok", None, None

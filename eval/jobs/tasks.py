@@ -176,7 +176,7 @@ def run_episode(task: dict) -> dict[str, Any]:
     from agent.episode_log import JsonlEpisodeLog
     from agent.planners import LLM_PLANNERS, make_planner
     from eval.jobs.planning_service import client_for
-    from eval.scores import score_episode
+    from eval.scoring.scores import score_episode
     sc, mode, ref_dir = task["scenario"], task["mode"], Path(task["reference_dir"])
     ref_rows = read_rows(ref_dir / "log.jsonl")
     replay = read_background(ref_dir / "background.jsonl.gz") if mode == "nr" else None
