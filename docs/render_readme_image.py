@@ -33,7 +33,7 @@ def pedestrians_ahead(row: dict) -> int:
 
 def pick_frame(rows: list[dict]) -> int:
     """The row, among those where the ego stands at a red signal, with the most pedestrians ahead (the first)."""
-    from eval.render import FrameRenderer
+    from eval.rendering.frames import FrameRenderer
     waiting = [i for i, r in enumerate(rows)
                if r["v"] < 0.1 and (FrameRenderer._signal_ahead(r) or ("", 0.0))[0] == "red"]
     if not waiting:
@@ -44,9 +44,9 @@ def pick_frame(rows: list[dict]) -> int:
 def main() -> int:
     import imageio.v3 as iio
 
-    from eval.net_geometry import load_net_geometry
-    from eval.render import FrameRenderer
     from eval.jobs.run_log import load_run
+    from eval.rendering.frames import FrameRenderer
+    from eval.rendering.net_geometry import load_net_geometry
     from sumo_drive.cli import main as cli
 
     with tempfile.TemporaryDirectory() as tmp:

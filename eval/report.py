@@ -129,8 +129,8 @@ def write_figures(records: list[dict], out: Path, gifs: bool = False, n_worst: i
         if not rows:
             continue
         if gifs:
-            from eval.animate import render_episode
             from eval.jobs.run_log import load_run
+            from eval.rendering.animate import render_episode
             for row in worst_scenarios(rows, "CLS", n_worst):
                 if row["run_dir"]:
                     row["gif"] = str(Path(row["run_dir"]) / "episode.gif")

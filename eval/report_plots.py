@@ -139,9 +139,9 @@ def _thumbnail(row: Row, path: Path) -> Path | None:
         return None
     import imageio.v3 as iio
 
-    from eval.net_geometry import load_net_geometry
-    from eval.render import ALERT_KINDS, FrameRenderer
     from eval.jobs.run_log import load_run
+    from eval.rendering.frames import ALERT_KINDS, FrameRenderer
+    from eval.rendering.net_geometry import load_net_geometry
     run = load_run(Path(row["run_dir"]))
     i = next((k for k, r in enumerate(run.rows) if any(e.get("kind") in ALERT_KINDS for e in r.get("events", ()))),
              len(run.rows) - 1)

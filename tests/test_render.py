@@ -8,11 +8,11 @@ import pytest
 from matplotlib.colors import to_rgb
 
 from agent.config_files import ConfigError
-from eval import animate
-from eval.net_geometry import load_net_geometry
-from eval.render import EGO_COLOR, SIGNAL_COLORS, FrameRenderer, driven_text, meta_action
-from eval.report_plots import fallback_reasons, worst_scenarios, write_report
 from eval.jobs.run_log import find_expert, load_run
+from eval.rendering import animate
+from eval.rendering.frames import EGO_COLOR, SIGNAL_COLORS, FrameRenderer, driven_text, meta_action
+from eval.rendering.net_geometry import load_net_geometry
+from eval.report_plots import fallback_reasons, worst_scenarios, write_report
 from sumo_drive.cli import main as cli_main
 
 EGO = (-4.8, 30.0, -math.pi / 2)  # heading south in n_in's middle lane, 16 m before its stop line

@@ -1,5 +1,5 @@
-"""A network's drawable geometry (eval/net_geometry.py) as the board's map: simplified polygons and lines in whole
-decimetres, flat [x, y, x, y, ...] lists per shape, one map per network shared by every episode on it."""
+"""A network's drawable geometry (eval/rendering/net_geometry.py) as the board's map: simplified polygons and lines
+in whole decimetres, flat [x, y, x, y, ...] lists per shape, one map per network shared by every episode on it."""
 from __future__ import annotations
 
 import hashlib
@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from eval.net_geometry import load_net_geometry
+from eval.rendering.net_geometry import load_net_geometry
 
 SIMPLIFY = 0.1  # m: a drawn shape stays within this of the network's
 LAYERS = {"road": ("road", "junctions"), "sidewalk": ("sidewalk", "walkingareas"), "bike": ("bike",),

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from eval.render import event_text
+from eval.rendering.frames import event_text
 
 CATEGORIES = ("vehicle", "truck", "bus", "bicycle", "pedestrian")
 STATES = ("red", "yellow", "green", "off")

@@ -21,23 +21,23 @@ from pathlib import Path
 from typing import Any
 
 from agent.config_files import ConfigError
-from eval import render
 from eval.board.map_data import encode_map, map_key
 from eval.board.overview import CHECKS, event_counts, failed_checks, failure_counts, run_tables, score
 from eval.board.replay_data import CATEGORIES, STATES, encode_episode, encode_track, thumbnail_path
 from eval.board.runs import Entry, Run, network_file, read_runs
 from eval.jobs.run_log import read_json, read_rows
+from eval.rendering import frames
 
 STATIC = Path(__file__).resolve().parent / "static"
 INDEX = Path("data") / "index.js"
-# the look of eval/render.py's frames, so that the browser draws what `sumo-drive render` draws
-STYLE = {"ego": render.EGO_COLOR, "plan": render.PLAN_COLOR, "expert": render.EXPERT_COLOR,
-         "categories": render.CATEGORY_COLORS, "categories_order": CATEGORIES, "signals": render.SIGNAL_COLORS,
-         "states": STATES, "ground": render.GROUND, "road": render.ROAD, "sidewalk": render.SIDEWALK,
-         "bike": render.BIKE, "marking": render.MARKING, "alert": render.ALERT, "warn": render.WARN,
-         "ink": render.INK, "muted": render.MUTED, "alert_kinds": sorted(render.ALERT_KINDS),
-         "ego_size": [render.EGO_LENGTH, render.EGO_WIDTH], "view": render.VIEW, "look_ahead": render.LOOK_AHEAD,
-         "ped_radius": render.PEDESTRIAN_RADIUS, "expert_horizon": render.PLAN_HORIZON}
+# the look of eval/rendering/frames.py's frames, so that the browser draws what `sumo-drive render` draws
+STYLE = {"ego": frames.EGO_COLOR, "plan": frames.PLAN_COLOR, "expert": frames.EXPERT_COLOR,
+         "categories": frames.CATEGORY_COLORS, "categories_order": CATEGORIES, "signals": frames.SIGNAL_COLORS,
+         "states": STATES, "ground": frames.GROUND, "road": frames.ROAD, "sidewalk": frames.SIDEWALK,
+         "bike": frames.BIKE, "marking": frames.MARKING, "alert": frames.ALERT, "warn": frames.WARN,
+         "ink": frames.INK, "muted": frames.MUTED, "alert_kinds": sorted(frames.ALERT_KINDS),
+         "ego_size": [frames.EGO_LENGTH, frames.EGO_WIDTH], "view": frames.VIEW, "look_ahead": frames.LOOK_AHEAD,
+         "ped_radius": frames.PEDESTRIAN_RADIUS, "expert_horizon": frames.PLAN_HORIZON}
 
 
 @dataclass(frozen=True)

@@ -17,8 +17,8 @@ from typing import Any, Iterator
 
 from eval.jobs.planning_service import REPORT_FILE
 from eval.jobs.results import RESULTS_FILE, ResultsLog
-from eval.scenarios.suite import SCENARIO_DURATION, Scenario, Suite
 from eval.jobs.tasks import REFERENCE_HISTORY, REFERENCE_MARGIN
+from eval.scenarios.suite import SCENARIO_DURATION, Scenario, Suite
 
 MODES = ("open", "nr", "r")
 PLAN_HORIZON = 8.0  # s of expert future an open-loop plan is compared with

@@ -17,7 +17,7 @@ def _time(text: str) -> float:
 
 
 def add_parser(sub) -> None:
-    from eval.animate import DEFAULT_EVERY
+    from eval.rendering.animate import DEFAULT_EVERY
     p = sub.add_parser("render", help="draw a logged episode: a frame (.png) or an animation (.gif, .mp4)")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a directory written by 'sumo-drive run --out'")
     p.add_argument("--out", type=Path, required=True, help="FILE.png (one frame), FILE.gif or FILE.mp4")
@@ -34,8 +34,8 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
-    from eval.animate import check_output
     from eval.jobs.run_log import find_expert, load_run
+    from eval.rendering.animate import check_output
 
     check_output(args.out)
     animation = args.out.suffix.lower() != ".png"
@@ -53,8 +53,8 @@ def main(args) -> int:
         return 0
     import imageio.v3 as iio
 
-    from eval.net_geometry import load_net_geometry
-    from eval.render import FrameRenderer
+    from eval.rendering.frames import FrameRenderer
+    from eval.rendering.net_geometry import load_net_geometry
     if args.frame is not None:
         i = run.index_at(args.frame)
     else:
@@ -67,7 +67,7 @@ def main(args) -> int:
 
 def _first_event(rows: list[dict]) -> int:
     """The row of the first collision or red light, else of the first event, else the last row."""
-    from eval.render import ALERT_KINDS
+    from eval.rendering.frames import ALERT_KINDS
     for kinds in (ALERT_KINDS, None):
         for k, row in enumerate(rows):
             if any(kinds is None or e.get("kind") in kinds for e in row.get("events", ())):
@@ -76,7 +76,7 @@ def _first_event(rows: list[dict]) -> int:
 
 
 def _animate(run, args, expert) -> int:
-    from eval.animate import render_episode
+    from eval.rendering.animate import render_episode
     if args.quiet:
         return render_episode(run, args.out, args.every, expert)
     from rich.console import Console

@@ -87,7 +87,7 @@ def main(args) -> int:
     seeds = parse_seeds(args.seed)
     pairs = _episodes(args)
     if args.render is not None:
-        from eval.animate import ANIMATION_FORMATS, check_output
+        from eval.rendering.animate import ANIMATION_FORMATS, check_output
         check_output(args.render)
         if args.render.suffix.lower() not in ANIMATION_FORMATS:
             raise ConfigError(f"--render {args.render}: expected {' or '.join(ANIMATION_FORMATS)}")
@@ -159,8 +159,8 @@ def _drive_one(config, planner, args, out_dir: Path | None, single: bool, progre
     log = open(out_dir / "log.jsonl", "w") if out_dir else None
     live = None
     if getattr(args, "render", None) is not None:
-        from eval.animate import LiveRender
-        from eval.net_geometry import net_file_of
+        from eval.rendering.animate import LiveRender
+        from eval.rendering.net_geometry import net_file_of
         path = args.render if single else args.render.with_name(f"{args.render.stem}__{episode_tag(config)}"
                                                                 f"{args.render.suffix}")
         live = LiveRender(path, net_file_of(config.network.sumocfg), title)

@@ -25,7 +25,7 @@ from matplotlib.patches import Patch, Polygon, Rectangle  # noqa: E402
 
 from agent.instruct.parse import parse_chain  # noqa: E402
 from agent.instruct.settings import load_prompts  # noqa: E402
-from eval.net_geometry import NetGeometry  # noqa: E402
+from eval.rendering.net_geometry import NetGeometry  # noqa: E402
 
 EGO_COLOR = "#1c7ed6"
 CATEGORY_COLORS = {"vehicle": "#ced4da", "truck": "#b197fc", "bus": "#ffc078", "bicycle": "#63e6be",

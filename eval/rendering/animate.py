@@ -1,4 +1,5 @@
-"""Episode animations: every `every`-th step of a log drawn by eval/render.py into a GIF (Pillow) or MP4 (ffmpeg).
+"""Episode animations: every `every`-th step of a log drawn by eval/rendering/frames.py into a GIF (Pillow) or MP4
+(ffmpeg).
 
 `render_episode(run, path)` animates a finished episode; `LiveRender(path, net_file, title)` is an episode observer
 (agent/episode.py) that draws while the episode drives and writes the file on `close()`. MP4 needs the optional
@@ -18,9 +19,9 @@ import imageio.v3 as iio
 from agent.config_files import ConfigError
 from agent.episode_log import JsonlEpisodeLog
 from agent.sim import STEP_LENGTH
-from eval.net_geometry import load_net_geometry
-from eval.render import FrameRenderer
 from eval.jobs.run_log import EpisodeRun
+from eval.rendering.frames import FrameRenderer
+from eval.rendering.net_geometry import load_net_geometry
 
 FRAME_FORMATS = (".png",)
 ANIMATION_FORMATS = (".gif", ".mp4")
