@@ -3,8 +3,8 @@ import json
 
 import pytest
 
-from eval import report
 from eval.jobs.runner import episode_dir
+from eval.reports import tables
 
 
 def _record(planner, mode, scenario, cls, kind="episode", status="ok"):
@@ -19,10 +19,10 @@ def test_figures_per_mode_with_latency_from_timing(tmp_path):
     d = episode_dir(tmp_path, "rule", "r", "arterial/eastbound/s1/t172.3")
     d.mkdir(parents=True)
     (d / "timing.json").write_text(json.dumps({"planner_ms_median": 8.5}))
-    rows = report.figure_rows(records, tmp_path, "r")
+    rows = tables.figure_rows(records, tmp_path, "r")
     assert [(r["planner"], r["scores"]["CLS"], r["latency_ms"]) for r in rows] == [("rule", 90.0, [8.5]),
                                                                                   ("constant", 10.0, [])]
-    pages = report.write_figures(records, tmp_path)
+    pages = tables.write_figures(records, tmp_path)
     assert pages == [tmp_path / "figures-r" / "report.md"]  # the only nr episode failed: no nr page
     assert (tmp_path / "figures-r" / "scores.png").stat().st_size > 0
     assert "Worst scenarios" in pages[0].read_text()
@@ -39,7 +39,7 @@ def test_the_latency_figure_counts_every_planner_call_and_the_fallbacks_their_re
     old = episode_dir(tmp_path, "rule", "r", "arterial/eastbound/s1/t172.3")  # a run from before per-call times
     old.mkdir(parents=True)
     (old / "timing.json").write_text(json.dumps({"planner_ms_median": 8.5}))
-    rows = {r["planner"]: r for r in report.figure_rows(records, tmp_path, "r")}
+    rows = {r["planner"]: r for r in tables.figure_rows(records, tmp_path, "r")}
     assert rows["llm"]["latency_ms"] == [500.0, 510.0, 620.0, 480.0] and rows["rule"]["latency_ms"] == [8.5]
     assert rows["llm"]["fallbacks"] == {"collision": 2, "unparsable": 1} and rows["rule"]["fallbacks"] == {}
 
@@ -51,6 +51,6 @@ def test_the_ols_table_says_how_many_scenarios_the_miss_rate_gate_zeroed():
         return rec
     records = [open_loop("a", False, 0.0), open_loop("b", False, 0.0), open_loop("c", True, 0.6),
                open_loop("d", True, 0.5)]
-    row = report.table_rows(records)[0]
+    row = tables.table_rows(records)[0]
     assert row["OLS"] == pytest.approx(27.5) and row["OLS miss-gated %"] == 50.0
-    assert report.table_rows([{**records[0], "mode": "r", "scores": {"cls": 0.5}}])[0]["OLS miss-gated %"] is None
+    assert tables.table_rows([{**records[0], "mode": "r", "scores": {"cls": 0.5}}])[0]["OLS miss-gated %"] is None

@@ -12,7 +12,7 @@ from eval.jobs.run_log import find_expert, load_run
 from eval.rendering import animate
 from eval.rendering.frames import EGO_COLOR, SIGNAL_COLORS, FrameRenderer, driven_text, meta_action
 from eval.rendering.net_geometry import load_net_geometry
-from eval.report_plots import fallback_reasons, worst_scenarios, write_report
+from eval.reports.figures import fallback_reasons, worst_scenarios, write_report
 from sumo_drive.cli import main as cli_main
 
 EGO = (-4.8, 30.0, -math.pi / 2)  # heading south in n_in's middle lane, 16 m before its stop line

@@ -1,4 +1,4 @@
-"""What the overview and the scenario table show: per run the score tables of eval/report.py, per episode its
+"""What the overview and the scenario table show: per run the score tables of eval/reports/tables.py, per episode its
 score and the closed-loop checks it fails, and per (run, planner, mode) how many scenarios fail each check.
 
 A check fails where its factor in the closed-loop score (eval/scoring/scores.py) is below 1, so the board counts exactly
@@ -9,7 +9,7 @@ from collections import Counter
 from typing import Any
 
 from eval.board.runs import Entry, Run
-from eval.report import table_rows
+from eval.reports.tables import table_rows
 
 # check -> (label, the closed-loop score part whose value below 1 fails it)
 CHECKS = {"collision": ("at-fault collision", "no_at_fault_collisions"), "red_light": ("red light", "traffic_light"),
@@ -54,7 +54,7 @@ def failure_counts(runs: list[Run]) -> list[dict[str, Any]]:
 
 
 def run_tables(run: Run) -> dict[str, list[dict[str, Any]]]:
-    """The run's planners x OLS / NR-CLS / R-CLS table and its per-type table (eval/report.py's rows)."""
+    """The run's planners x OLS / NR-CLS / R-CLS table and its per-type table (eval/reports/tables.py's rows)."""
     return {"report": table_rows(run.records), "types": table_rows(run.records, by_type=True)}
 
 

@@ -10,7 +10,7 @@ from typing import Callable
 
 from eval.jobs.results import RESULTS_FILE, ResultsLog
 from eval.jobs.runner import Batch, run_batch, run_tasks
-from eval.report import episode_value
+from eval.reports.tables import episode_value
 from eval.scenarios.mining import SCENARIO_TYPES
 from eval.scenarios.suite import SUITES_DIR, Scenario, Suite, save_suite
 

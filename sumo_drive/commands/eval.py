@@ -100,12 +100,12 @@ class _Bar:
 
 
 def main(args) -> int:
-    from eval import report
+    from eval.reports.tables import compare_rows, print_table, write_figures, write_reports
     if args.compare:
         for d in args.compare:
             if not (d / "results.jsonl").is_file():
                 raise ConfigError(f"--compare {d}: no results.jsonl there")
-        report.print_table(report.compare_rows(args.compare), "comparison")
+        print_table(compare_rows(args.compare), "comparison")
         return 0
     if args.backend == "ray" and importlib.util.find_spec("ray") is None:
         raise ConfigError("--backend ray needs Ray: pip install 'sumo-drive[ray]'")
@@ -149,10 +149,10 @@ def main(args) -> int:
     from eval.jobs.results import RESULTS_FILE, read_results
     everything = {r["key"]: r for r in read_results(out / RESULTS_FILE)}  # earlier batches in this run folder too
     everything.update({r["key"]: r for r in records})
-    tables = report.write_reports(list(everything.values()), out)
-    figures = report.write_figures(list(everything.values()), out, gifs=args.gifs)
-    report.print_table(tables["report"], f"{suite.name}: planners x OLS / NR-CLS / R-CLS")
-    report.print_table(tables["types"], f"{suite.name}: per scenario type")
+    tables = write_reports(list(everything.values()), out)
+    figures = write_figures(list(everything.values()), out, gifs=args.gifs)
+    print_table(tables["report"], f"{suite.name}: planners x OLS / NR-CLS / R-CLS")
+    print_table(tables["types"], f"{suite.name}: per scenario type")
     failed = [r for r in records if r["status"] != "ok"]
     for r in failed[:10]:
         print(f"failed: {r['key']}: {r['status']}: {r['reason']}")

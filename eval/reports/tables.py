@@ -99,7 +99,7 @@ def write_reports(records: list[dict], out: Path) -> dict[str, list[dict]]:
 
 
 def figure_rows(records: list[dict], out: Path, mode: str) -> list[dict[str, Any]]:
-    """Closed-loop results of one mode as eval.report_plots rows (CLS in 0..100, the episode folder for
+    """Closed-loop results of one mode as eval.reports.figures rows (CLS in 0..100, the episode folder for
     thumbnails, every planner call's latency from its timing.json, the model's rejected plans by reason)."""
     rows = []
     for rec in records:
@@ -122,7 +122,7 @@ def figure_rows(records: list[dict], out: Path, mode: str) -> list[dict[str, Any
 def write_figures(records: list[dict], out: Path, gifs: bool = False, n_worst: int = 5) -> list[Path]:
     """out/figures-<mode>/report.md (score bars, latency, worst scenarios with thumbnails) per closed-loop mode;
     with `gifs`, the worst scenarios are also animated (episode.gif in their folders) and linked."""
-    from eval.report_plots import worst_scenarios, write_report
+    from eval.reports.figures import worst_scenarios, write_report
     pages = []
     for mode, name in (("r", "R-CLS"), ("nr", "NR-CLS")):
         rows = figure_rows(records, out, mode)
