@@ -18,7 +18,7 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
 from eval.jobs.planning_service import (REPORT_FILE, TASK_KEY, BatchingDecoder, PlanningServiceError,  # noqa: E402
-                                   ServiceProcess, client_for, load_planning_model)
+                                        ServiceProcess, client_for, load_planning_model)
 from eval.jobs.results import read_results  # noqa: E402
 from tests.conftest import REPO, run_cli  # noqa: E402
 
