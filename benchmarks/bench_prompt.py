@@ -21,7 +21,7 @@ from agent.instruct.objects import select_objects  # noqa: E402
 from agent.instruct.render import render_input, render_output  # noqa: E402
 from agent.instruct.settings import REPO_ROOT, load_prompts  # noqa: E402
 from benchmarks.bench_rule_planner import record_drives  # noqa: E402
-from eval.dataset import expert_futures  # noqa: E402
+from eval.dataset.builder import expert_futures  # noqa: E402
 
 
 def record(seconds: float) -> list[tuple]:

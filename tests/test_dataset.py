@@ -10,8 +10,8 @@ from agent.instruct.parse import parse_output
 from agent.instruct.settings import REPO_ROOT, load_prompts
 from agent.planners.rule import RulePlanner
 from agent.types import Pose, TrafficLight
-from eval.dataset import (SCENARIO_TAGS, DatasetJob, RuleLabeller, SampleOptions, dedupe_key, episode_samples,
-                          expert_futures, labelled_samples, merge, shard_path, split_of)
+from eval.dataset.builder import (SCENARIO_TAGS, DatasetJob, RuleLabeller, SampleOptions, dedupe_key,
+                                  episode_samples, expert_futures, labelled_samples, merge, shard_path, split_of)
 from tests.conftest import run_cli
 from tests.synthetic_scenes import scene, vehicle
 

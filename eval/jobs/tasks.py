@@ -203,8 +203,8 @@ def run_episode(task: dict) -> dict[str, Any]:
 
 # ---------------------------------------------------------------- dataset episodes
 def run_dataset_episode(task: dict) -> dict[str, Any]:
-    """One episode of the instruction dataset (eval.dataset), its shard written by the worker."""
-    from eval.dataset import run_episode_task
+    """One episode of the instruction dataset (eval.dataset.builder), its shard written by the worker."""
+    from eval.dataset.builder import run_episode_task
     return run_episode_task(task)
 
 

@@ -22,7 +22,7 @@ def _steps(text: str) -> tuple[int, ...]:
 
 
 def _tags(text: str) -> tuple[str, ...]:
-    from eval.dataset import SCENARIO_TAGS
+    from eval.dataset.builder import SCENARIO_TAGS
 
     tags = tuple(dict.fromkeys(t.strip() for t in text.split(",") if t.strip()))
     unknown = [t for t in tags if t not in SCENARIO_TAGS]
@@ -97,7 +97,7 @@ def _check_out(out: Path) -> None:
 def main(args) -> int:
     from agent.instruct.settings import default_prompts_path, load_prompts
     from agent.llm.model import trained_prompts
-    from eval.dataset import DatasetJob, SampleOptions, build
+    from eval.dataset.builder import DatasetJob, SampleOptions, build
 
     seeds = tuple(parse_seeds(args.seeds, "--seeds"))
     networks = _networks(args.nets)
@@ -128,7 +128,7 @@ def main(args) -> int:
 def _build_with_progress(job, build) -> dict:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from eval.dataset import shard_path
+    from eval.dataset.builder import shard_path
 
     columns = (TextColumn("episodes"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[samples]} samples"),
                TimeRemainingColumn())
