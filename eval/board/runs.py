@@ -13,10 +13,10 @@ from typing import Any
 
 from agent.config_files import ConfigError
 from agent.networks import resolve_network
+from agent.sumocfg import net_file_of
 from eval.jobs.results import RESULTS_FILE, read_results
 from eval.jobs.run_log import episode_dirs, find_expert, load_run, read_json
 from eval.jobs.runner import episode_dir
-from eval.rendering.net_geometry import net_file_of
 
 RUN_MODE = "run"  # the mode of a `run --out` episode: the planner drove among SUMO's reactive traffic
 RUN_TYPE = "drive"  # its scenario type (a run has none)

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from agent.config_files import ConfigError
-from eval.rendering.net_geometry import net_file_of
+from agent.sumocfg import net_file_of
 from eval.scenarios.networks import resolve_scenario_network
 
 TIME_TOLERANCE = 0.05  # s: half a simulation step

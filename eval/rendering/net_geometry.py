@@ -16,7 +16,6 @@ import shapely
 import sumolib
 
 from agent.config_files import ConfigError
-from agent.sumocfg import net_file_of  # noqa: F401  (the renderer's callers find it here)
 
 STRIPE_PITCH = 1.0  # m between zebra stripes along a crossing
 STRIPE_WIDTH = 0.5  # m

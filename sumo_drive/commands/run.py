@@ -159,8 +159,8 @@ def _drive_one(config, planner, args, out_dir: Path | None, single: bool, progre
     log = open(out_dir / "log.jsonl", "w") if out_dir else None
     live = None
     if getattr(args, "render", None) is not None:
+        from agent.sumocfg import net_file_of
         from eval.rendering.animate import LiveRender
-        from eval.rendering.net_geometry import net_file_of
         path = args.render if single else args.render.with_name(f"{args.render.stem}__{episode_tag(config)}"
                                                                 f"{args.render.suffix}")
         live = LiveRender(path, net_file_of(config.network.sumocfg), title)
