@@ -6,8 +6,8 @@ import json
 import math
 from pathlib import Path
 
-from eval.runner import episode_dir
-from eval.scores import closed_loop
+from eval.jobs.runner import episode_dir
+from eval.scoring.scores import closed_loop
 
 START = 100.0  # s
 STEPS = 40  # 4 s of log

@@ -1,7 +1,7 @@
 """Run folders as board entries: every episode of an `eval --out` folder (from its results.jsonl) or of a
 `run --out` folder (one episode, or one per sub-folder), with where its log and its expert's log live.
 
-Nothing is driven or re-scored here except the closed-loop score of a `run --out` episode, which `eval.scores`
+Nothing is driven or re-scored here except the closed-loop score of a `run --out` episode, which `eval.scoring.scores`
 computes from its metrics (against the expert's progress when an expert log lies next to it)."""
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ from typing import Any
 
 from agent.config_files import ConfigError
 from agent.networks import resolve_network
-from eval.net_geometry import net_file_of
-from eval.results import RESULTS_FILE, read_results
-from eval.run_log import episode_dirs, find_expert, load_run, read_json
-from eval.runner import episode_dir
+from agent.sumocfg import net_file_of
+from eval.jobs.results import RESULTS_FILE, read_results
+from eval.jobs.run_log import episode_dirs, find_expert, load_run, read_json
+from eval.jobs.runner import episode_dir
 
 RUN_MODE = "run"  # the mode of a `run --out` episode: the planner drove among SUMO's reactive traffic
 RUN_TYPE = "drive"  # its scenario type (a run has none)
@@ -104,7 +104,7 @@ def _eval_run(path: Path, label: str) -> Run:
         raise ConfigError(f"{path / RESULTS_FILE}: no records")
     references = _reference_index(path)
     entries = []
-    first: dict[str, dict] = {}  # the first record of a key counts, as for the batch runner (eval/results.py)
+    first: dict[str, dict] = {}  # the first record of a key counts, as for the batch runner (eval/jobs/results.py)
     for rec in records:
         if rec.get("kind") == "episode":
             first.setdefault(rec["key"], rec)
@@ -134,7 +134,7 @@ def _scenario_fields(scenario_id: str) -> dict[str, Any]:
 
 
 def _drive_run(path: Path, label: str) -> Run:
-    from eval.scores import closed_loop, expert_progress
+    from eval.scoring.scores import closed_loop, expert_progress
     entries = []
     for folder in episode_dirs(path):
         m, status, expert, scores = {}, "ok", None, None

@@ -87,7 +87,7 @@ def main(args) -> int:
     seeds = parse_seeds(args.seed)
     pairs = _episodes(args)
     if args.render is not None:
-        from eval.animate import ANIMATION_FORMATS, check_output
+        from eval.rendering.animate import ANIMATION_FORMATS, check_output
         check_output(args.render)
         if args.render.suffix.lower() not in ANIMATION_FORMATS:
             raise ConfigError(f"--render {args.render}: expected {' or '.join(ANIMATION_FORMATS)}")
@@ -150,7 +150,7 @@ def report(rows: list, interrupted: bool, args) -> int:
 def _drive_one(config, planner, args, out_dir: Path | None, single: bool, progress, interrupted):
     from agent.episode import Episode, write_outputs
     from agent.episode_log import JsonlEpisodeLog
-    from eval.run_log import episode_title
+    from eval.jobs.run_log import episode_title
 
     title = episode_title(config.network.name, config.ego_vehicle or (config.route.name if config.route else "auto"),
                           planner.name, config.seed)
@@ -159,8 +159,8 @@ def _drive_one(config, planner, args, out_dir: Path | None, single: bool, progre
     log = open(out_dir / "log.jsonl", "w") if out_dir else None
     live = None
     if getattr(args, "render", None) is not None:
-        from eval.animate import LiveRender
-        from eval.net_geometry import net_file_of
+        from agent.sumocfg import net_file_of
+        from eval.rendering.animate import LiveRender
         path = args.render if single else args.render.with_name(f"{args.render.stem}__{episode_tag(config)}"
                                                                 f"{args.render.suffix}")
         live = LiveRender(path, net_file_of(config.network.sumocfg), title)

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from agent.sim import BackgroundRecord, PersonRecord, VehicleRecord
-from eval.scenarios import SCENARIO_DURATION
+from eval.scenarios.suite import SCENARIO_DURATION
 
 MINING_WARMUP = 0.1  # s: a mining log starts right after the ego enters
 REFERENCE_HISTORY = 3.0  # s a reference log starts before its earliest scenario (mining's first candidate time)
@@ -40,7 +40,7 @@ def _config(task: dict, reference_dir: Path | None = None, **kw):
     """The episode of a task; an `auto` route is the one its reference run picked when that is given."""
     from agent.episode import EpisodeConfig
     from agent.networks import AUTO_ROUTE, EgoRoute, resolve_route
-    from eval.scenario_networks import resolve_scenario_network
+    from eval.scenarios.networks import resolve_scenario_network
     net = resolve_scenario_network(task["network"])
     route = resolve_route(net, task["route"])
     if task["route"] == AUTO_ROUTE and reference_dir is not None:
@@ -175,8 +175,8 @@ def run_episode(task: dict) -> dict[str, Any]:
     from agent.episode import Episode
     from agent.episode_log import JsonlEpisodeLog
     from agent.planners import LLM_PLANNERS, make_planner
-    from eval.planning_service import client_for
-    from eval.scores import score_episode
+    from eval.jobs.planning_service import client_for
+    from eval.scoring.scores import score_episode
     sc, mode, ref_dir = task["scenario"], task["mode"], Path(task["reference_dir"])
     ref_rows = read_rows(ref_dir / "log.jsonl")
     replay = read_background(ref_dir / "background.jsonl.gz") if mode == "nr" else None
@@ -203,8 +203,8 @@ def run_episode(task: dict) -> dict[str, Any]:
 
 # ---------------------------------------------------------------- dataset episodes
 def run_dataset_episode(task: dict) -> dict[str, Any]:
-    """One episode of the instruction dataset (eval.dataset), its shard written by the worker."""
-    from eval.dataset import run_episode_task
+    """One episode of the instruction dataset (eval.dataset.builder), its shard written by the worker."""
+    from eval.dataset.builder import run_episode_task
     return run_episode_task(task)
 
 
@@ -214,7 +214,7 @@ def run_mining(task: dict) -> dict[str, Any]:
     from agent.episode import Episode
     from agent.episode_log import JsonlEpisodeLog
     from agent.planners import make_planner
-    from eval.mining import LaneSampler, roundabout_edges, tag_log
+    from eval.scenarios.mining import LaneSampler, roundabout_edges, tag_log
     cfg = _config(task, duration=MINING_DURATION, warmup=MINING_WARMUP)
     buf, lanes = io.StringIO(), LaneSampler()
     result = Episode(cfg, make_planner("expert"), (JsonlEpisodeLog(buf), lanes)).run()
