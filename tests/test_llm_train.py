@@ -91,6 +91,25 @@ def test_train_command_resumes_from_a_checkpoint(tiny_base, tmp_path, monkeypatc
     assert summary["steps"] == 6 and len(summary["validation_losses"]) == 2
 
 
+def test_a_resumed_run_may_stop_earlier_but_not_change_what_it_learns(tiny_base, tmp_path, monkeypatch):
+    data = write_data(tmp_path / "data")
+    args = ["train", "--data", str(data), "--base", str(tiny_base), "--epochs", "2", "--lr", "1e-2",
+            "--rank", "4", "--checkpoint-every", "2", "--precision", "fp32", "--quiet"]
+    save = training._save_checkpoint
+
+    def save_then_stop(*a, **k):
+        save(*a, **k)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(training, "_save_checkpoint", save_then_stop)
+    out = tmp_path / "out"
+    assert cli(args + ["--out", str(out)]) == 130
+    monkeypatch.setattr(training, "_save_checkpoint", save)
+    assert cli(args + ["--out", str(out), "--resume", "--lr", "1e-3"]) == 2  # another learning rate: refused
+    assert cli(args + ["--out", str(out), "--resume", "--max-steps", "2"]) == 0  # stop where the checkpoint is
+    assert json.loads((out / "training.json").read_text())["steps"] == 2
+
+
 @pytest.mark.parametrize("change, message", [
     (lambda d: (d / "validation.jsonl").unlink(), "validation.jsonl: data file not found"),
     (lambda d: (d / "train.jsonl").write_text('{"instruction": "a"}\n'), "train.jsonl:1: expected a JSON object"),

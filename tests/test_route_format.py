@@ -12,11 +12,11 @@ from agent.instruct.chain import chain_for_plan, label_chain
 from agent.instruct.objects import select_objects
 from agent.instruct.parse import lane_agreement, parse_output
 from agent.instruct.render import render_input, render_output
-from agent.instruct.route_frame import poses_to_route, reference_along, reference_of, route_to_poses
+from agent.instruct.route_frame import poses_to_route, reference_along, reference_of, route_to_poses, smooth_steps
 from agent.instruct.rules_ahead import crossing_ahead, cyclists_beside, lane_facts, limit_change_ahead, \
     must_brake_for_limit
 from agent.instruct.settings import REPO_ROOT, load_prompts
-from agent.types import Crossing, TrafficLight
+from agent.types import PLAN_TIMES, Crossing, TrafficLight
 from tests.synthetic_scenes import LANE_W, scene, vehicle
 
 S = load_prompts(REPO_ROOT / "prompts" / "compact-route.yaml")
@@ -215,7 +215,7 @@ def test_the_shield_knows_a_chain_that_disagrees_with_its_offsets(tiny_compact_m
         def __init__(self, text):
             self.text = text
 
-        def generate(self, prompt):
+        def generate(self, prompt, draft=""):
             return Generation(self.text, 100, 50, 0.01, "stop")
 
     planner = LLMPlanner(tiny_compact_model, prompts=S.path, mode="shield")
@@ -234,3 +234,29 @@ def test_the_rule_planner_drives_by_the_limits_the_chain_labels_with():
     config = RulePlanner(prompts=S).config
     assert config.speed_limit_fraction == S.rules.speed_limit_fraction == 0.98
     assert config.limit_decel == S.rules.limit_decel
+
+
+def _written(progress: np.ndarray) -> np.ndarray:
+    """Cumulative progress at PLAN_TIMES as the labeller writes it: 0.1 m steps, rounding fed back."""
+    steps = poses_to_route(np.stack([progress, np.zeros_like(progress), np.zeros_like(progress)], axis=1),
+                           reference_along(STRAIGHT), decimals=1)
+    return steps
+
+
+STRAIGHT = np.array([[-10.0, 0.0], [400.0, 0.0]])
+
+
+def test_smoothing_takes_the_rounding_sawtooth_out_of_a_cruise():
+    steps = _written(27.73 * PLAN_TIMES)
+    assert np.ptp(steps[:, 0]) == pytest.approx(0.1)  # the written steps alternate 13.8 / 13.9 m
+    smooth = smooth_steps(steps, 0.0)
+    assert np.ptp(smooth[1:, 0]) < 0.05  # nearly constant speed
+    assert np.abs(np.cumsum(smooth[:, 0]) - 27.73 * PLAN_TIMES).max() < 0.06
+
+
+def test_smoothing_keeps_a_stop_and_never_goes_backwards():
+    stop = np.where(PLAN_TIMES < 3.5, 14 * PLAN_TIMES - 2 * PLAN_TIMES ** 2, 24.5)
+    smooth = smooth_steps(_written(stop), 0.0)
+    assert (smooth[:, 0] >= 0).all()
+    assert np.abs(np.cumsum(smooth[:, 0]) - stop).max() < 0.2
+    assert np.cumsum(smooth[:, 0])[-1] == pytest.approx(24.5, abs=0.1)

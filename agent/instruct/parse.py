@@ -21,7 +21,8 @@ import numpy as np
 
 from agent.geometry import steps_to_poses, wrap_angle
 from agent.instruct.chain import Chain, CollisionNote
-from agent.instruct.route_frame import STRAIGHT_AHEAD, reference_along, reference_of, route_to_poses
+from agent.instruct.route_frame import (STRAIGHT_AHEAD, reference_along, reference_of, route_to_poses,
+                                       smooth_steps)
 from agent.instruct.settings import FINAL_ACTIONS, KEEP_IN_PLACE, PromptSettings
 from agent.types import PLAN_POSES, Scene
 
@@ -47,7 +48,8 @@ class ParseResult:
 
 def parse_output(text: str, settings: PromptSettings, scene: Scene | None = None) -> ParseResult:
     """Read a response. `text` may be anything; a non-string is reported, not raised. A route-relative
-    trajectory becomes poses along `scene`'s route path (without a scene: along a straight line ahead)."""
+    trajectory becomes poses along `scene`'s route path (without a scene: along a straight line ahead), its
+    rounding smoothed out (route_frame.smooth_steps)."""
     if not isinstance(text, str):
         return ParseResult(False, f"expected text, got {type(text).__name__}", None, None)
     marker = settings.output["trajectory"]
@@ -62,7 +64,8 @@ def parse_output(text: str, settings: PromptSettings, scene: Scene | None = None
     steps, reason = parse_route_steps(text[cut + len(marker):], settings)
     if steps is None:
         return ParseResult(False, reason, None, chain)
-    return ParseResult(True, "ok", route_to_poses(steps, ref), chain, lane_agreement(chain, steps, settings), steps)
+    poses = route_to_poses(smooth_steps(steps, ref.d_ego), ref)
+    return ParseResult(True, "ok", poses, chain, lane_agreement(chain, steps, settings), steps)
 
 
 def _groups(text: str, width: int, names: str) -> tuple[np.ndarray | None, str]:

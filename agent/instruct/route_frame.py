@@ -11,11 +11,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import make_smoothing_spline
 
 from agent import geometry
-from agent.types import Scene
+from agent.types import PLAN_TIMES, Scene
 
 STRAIGHT_AHEAD = np.array([[-10.0, 0.0], [300.0, 0.0]])  # ego frame: the reference without any lane
+SMOOTHING = 0.03  # weight of the cubic smoothing spline over the written profile (m^2 s^3 per (m/s^2)^2)
 
 
 @dataclass(frozen=True)
@@ -68,3 +70,19 @@ def route_to_poses(steps: np.ndarray, ref: Reference) -> np.ndarray:
     steps = np.asarray(steps, dtype=float).reshape(-1, 2)
     sd = np.stack([ref.s_ego + np.cumsum(steps[:, 0]), steps[:, 1]], axis=1)
     return geometry.path_frame_to_poses(sd, ref.line, ref.s, ref.s_ego, ref.d_ego)
+
+
+def smooth_steps(steps: np.ndarray, d_ego: float) -> np.ndarray:
+    """The written steps with their rounding taken out: the cumulative progress and the offsets, each anchored at
+    the ego's state at t = 0, through a cubic smoothing spline over the plan's times. Steps written to 0.1 m make
+    the speed alternate by up to 0.2 m/s from one 0.5 s step to the next, which a follower turns into jerk; the
+    spline keeps the profile within a few centimetres (about 0.15 m in a 4 m/s^2 stop) and never moves backwards."""
+    steps = np.asarray(steps, dtype=float).reshape(-1, 2)
+    t = np.concatenate([[0.0], PLAN_TIMES])
+    weights = np.ones_like(t)
+    weights[0] = 1e3  # the start is where the ego is
+    progress = make_smoothing_spline(t, np.concatenate([[0.0], np.cumsum(steps[:, 0])]), w=weights,
+                                     lam=SMOOTHING)(PLAN_TIMES)
+    progress = np.maximum.accumulate(np.maximum(progress, 0.0))
+    offset = make_smoothing_spline(t, np.concatenate([[d_ego], steps[:, 1]]), w=weights, lam=SMOOTHING)(PLAN_TIMES)
+    return np.stack([np.diff(np.concatenate([[0.0], progress])), offset], axis=1)

@@ -35,6 +35,7 @@ LORA_TARGETS = ("q_proj", "k_proj", "v_proj", "o_proj", "gate_proj", "up_proj", 
 IGNORE = -100
 CHECKPOINT = "checkpoint"
 SUMMARY = "training.json"
+RESUME_MAY_CHANGE = ("checkpoint_every", "max_steps")  # a resumed run may stop at another step
 FIELDS = ("instruction", "input", "output")
 
 
@@ -244,7 +245,7 @@ def train(data: str | Path | Sequence[str | Path], base: str | Path, out: str | 
     if settings.max_steps is not None:
         total = min(total, settings.max_steps)
     warmup = min(total, round(total * settings.warmup_epochs / settings.epochs))
-    identity = {"settings": {k: v for k, v in asdict(settings).items() if k != "checkpoint_every"},
+    identity = {"settings": {k: v for k, v in asdict(settings).items() if k not in RESUME_MAY_CHANGE},
                 "base_id": lm.base_id, "world": world,
                 "train": [_fingerprint(path) for path, _ in train_splits],
                 "validation": [_fingerprint(path) for path, _ in validation_splits]}
@@ -253,8 +254,10 @@ def train(data: str | Path | Sequence[str | Path], base: str | Path, out: str | 
     step, history, tokens, elapsed, last_loss = 0, [], 0, 0.0, float("nan")
     if resume:
         state = json.loads((checkpoint / "state.json").read_text(encoding="utf-8"))
-        if state["identity"] != identity:
-            changed = [k for k in identity if state["identity"].get(k) != identity[k]]
+        stored = state["identity"]
+        stored["settings"] = {k: v for k, v in stored["settings"].items() if k not in RESUME_MAY_CHANGE}
+        if stored != identity:
+            changed = [k for k in identity if stored.get(k) != identity[k]]
             raise ModelError(f"{checkpoint}: was written with other {', '.join(changed)}; resume with the same "
                              f"data, base and options")
         _load_checkpoint(model, optimizer, checkpoint, accelerator.device)

@@ -31,7 +31,8 @@ def add_parser(sub) -> None:
     p.add_argument("--warmup-epochs", type=_non_negative, default=1.0,
                    help="epochs of linear learning-rate warm-up (default: 1)")
     p.add_argument("--max-steps", type=count("--max-steps"), default=None,
-                   help="optimizer steps at most; the schedule shrinks to fit")
+                   help="optimizer steps at most; the schedule shrinks to fit (a --resume may change it: the run "
+                        "then stops at the new count)")
     p.add_argument("--lr", type=positive("--lr"), default=5e-5, help="peak learning rate (default: 5e-5)")
     p.add_argument("--min-lr", type=positive("--min-lr"), default=5e-6, help="final learning rate (default: 5e-6)")
     p.add_argument("--grad-accum", type=count("--grad-accum"), default=2, help="micro-batches per step (default: 2)")
