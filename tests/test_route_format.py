@@ -260,3 +260,12 @@ def test_smoothing_keeps_a_stop_and_never_goes_backwards():
     assert (smooth[:, 0] >= 0).all()
     assert np.abs(np.cumsum(smooth[:, 0]) - stop).max() < 0.2
     assert np.cumsum(smooth[:, 0])[-1] == pytest.approx(24.5, abs=0.1)
+
+
+def test_smoothing_moves_sideways_only_while_moving_on():
+    steps = np.zeros((16, 2))
+    steps[:, 1] = 0.5  # standing still, the answer wants the lane centre 0.5 m to the left
+    assert np.allclose(smooth_steps(steps, 0.0), 0.0)
+    steps[:, 0] = 4.0  # moving at 8 m/s: it gets there
+    smooth = smooth_steps(steps, 0.0)
+    assert smooth[0, 1] <= 0.25 * 4.0 + 1e-9 and smooth[-1, 1] == pytest.approx(0.5, abs=0.02)

@@ -18,6 +18,7 @@ from agent.types import PLAN_TIMES, Scene
 
 STRAIGHT_AHEAD = np.array([[-10.0, 0.0], [300.0, 0.0]])  # ego frame: the reference without any lane
 SMOOTHING = 0.03  # weight of the cubic smoothing spline over the written profile (m^2 s^3 per (m/s^2)^2)
+LATERAL_SLOPE = 0.25  # a car moves sideways only as it moves on: at most 0.25 m of offset per metre of progress
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,8 @@ def smooth_steps(steps: np.ndarray, d_ego: float) -> np.ndarray:
     """The written steps with their rounding taken out: the cumulative progress and the offsets, each anchored at
     the ego's state at t = 0, through a cubic smoothing spline over the plan's times. Steps written to 0.1 m make
     the speed alternate by up to 0.2 m/s from one 0.5 s step to the next, which a follower turns into jerk; the
-    spline keeps the profile within a few centimetres (about 0.15 m in a 4 m/s^2 stop) and never moves backwards."""
+    spline keeps the profile within a few centimetres (about 0.15 m in a 4 m/s^2 stop) and never moves backwards.
+    The offset then changes by at most LATERAL_SLOPE per metre of progress (no sideways hop at a standstill)."""
     steps = np.asarray(steps, dtype=float).reshape(-1, 2)
     t = np.concatenate([[0.0], PLAN_TIMES])
     weights = np.ones_like(t)
@@ -84,5 +86,10 @@ def smooth_steps(steps: np.ndarray, d_ego: float) -> np.ndarray:
     progress = make_smoothing_spline(t, np.concatenate([[0.0], np.cumsum(steps[:, 0])]), w=weights,
                                      lam=SMOOTHING)(PLAN_TIMES)
     progress = np.maximum.accumulate(np.maximum(progress, 0.0))
-    offset = make_smoothing_spline(t, np.concatenate([[d_ego], steps[:, 1]]), w=weights, lam=SMOOTHING)(PLAN_TIMES)
-    return np.stack([np.diff(np.concatenate([[0.0], progress])), offset], axis=1)
+    wanted = make_smoothing_spline(t, np.concatenate([[d_ego], steps[:, 1]]), w=weights, lam=SMOOTHING)(PLAN_TIMES)
+    advance = np.diff(np.concatenate([[0.0], progress]))
+    offset, d = np.empty_like(wanted), d_ego
+    for k, (goal, ds) in enumerate(zip(wanted, advance)):
+        d += float(np.clip(goal - d, -LATERAL_SLOPE * ds, LATERAL_SLOPE * ds))
+        offset[k] = d
+    return np.stack([advance, offset], axis=1)
