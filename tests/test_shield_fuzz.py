@@ -36,7 +36,7 @@ class Answer:
     def __init__(self, text: str):
         self.text = text
 
-    def generate(self, prompt: str) -> Generation:
+    def generate(self, prompt: str, draft: str = "") -> Generation:
         return Generation(self.text, 100, 50, 0.01, "stop")
 
 

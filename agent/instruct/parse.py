@@ -135,6 +135,9 @@ def parse_trajectory(text: str, settings: PromptSettings) -> tuple[np.ndarray | 
     if settings.trajectory_format == "steps":
         if np.abs(poses).max() > 1e6:
             return None, "a step of more than 1e6 (a number out of range)"
+        k = int(np.argmax(np.abs(poses[:, 2])))
+        if abs(poses[k, 2]) > settings.rules.max_yaw_step:  # as written: 26 rad is no turn, whatever it wraps to
+            return None, f"turn of {poses[k, 2]:.2f} rad in step {k + 1} (at most {settings.rules.max_yaw_step:g} rad)"
         poses = steps_to_poses(poses)
     r = settings.rules
     steps = np.linalg.norm(np.diff(np.vstack([[0.0, 0.0], poses[:, :2]]), axis=0), axis=1)
