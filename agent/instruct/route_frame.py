@@ -17,7 +17,7 @@ from agent import geometry
 from agent.types import PLAN_TIMES, Scene
 
 STRAIGHT_AHEAD = np.array([[-10.0, 0.0], [300.0, 0.0]])  # ego frame: the reference without any lane
-SMOOTHING = 0.03  # weight of the cubic smoothing spline over the written profile (m^2 s^3 per (m/s^2)^2)
+SMOOTHING = 0.03  # the smoothing spline's weight on curvature: takes out 0.1 m rounding, keeps a hard stop
 LATERAL_SLOPE = 0.25  # a car moves sideways only as it moves on: at most 0.25 m of offset per metre of progress
 
 
