@@ -66,11 +66,8 @@ def _adapter(out):
     return load_file(out / "adapter_model.safetensors")
 
 
-def test_train_command_resumes_from_a_checkpoint(tiny_base, tmp_path, monkeypatch):
-    data = write_data(tmp_path / "data")
-    args = ["train", "--data", str(data), "--base", str(tiny_base), "--epochs", "2", "--lr", "1e-2",
-            "--rank", "4", "--checkpoint-every", "2", "--precision", "fp32", "--quiet"]
-    assert cli(args + ["--out", str(tmp_path / "straight")]) == 0
+def _interrupt_at_first_checkpoint(args: list[str], monkeypatch) -> None:
+    """Run the train command until it has written its first checkpoint, then stop it as Ctrl-C would."""
     save = training._save_checkpoint
 
     def save_then_stop(*a, **k):
@@ -78,10 +75,18 @@ def test_train_command_resumes_from_a_checkpoint(tiny_base, tmp_path, monkeypatc
         raise KeyboardInterrupt
 
     monkeypatch.setattr(training, "_save_checkpoint", save_then_stop)
-    interrupted = tmp_path / "interrupted"
-    assert cli(args + ["--out", str(interrupted)]) == 130
-    assert json.loads((interrupted / "checkpoint" / "state.json").read_text())["step"] == 2
+    assert cli(args) == 130
     monkeypatch.setattr(training, "_save_checkpoint", save)
+
+
+def test_train_command_resumes_from_a_checkpoint(tiny_base, tmp_path, monkeypatch):
+    data = write_data(tmp_path / "data")
+    args = ["train", "--data", str(data), "--base", str(tiny_base), "--epochs", "2", "--lr", "1e-2",
+            "--rank", "4", "--checkpoint-every", "2", "--precision", "fp32", "--quiet"]
+    assert cli(args + ["--out", str(tmp_path / "straight")]) == 0
+    interrupted = tmp_path / "interrupted"
+    _interrupt_at_first_checkpoint(args + ["--out", str(interrupted)], monkeypatch)
+    assert json.loads((interrupted / "checkpoint" / "state.json").read_text())["step"] == 2
     assert cli(args + ["--out", str(interrupted)]) == 2  # no --resume: the folder is not empty
     assert cli(args + ["--out", str(interrupted), "--resume"]) == 0
     straight, resumed = _adapter(tmp_path / "straight"), _adapter(interrupted)
@@ -95,16 +100,8 @@ def test_a_resumed_run_may_stop_earlier_but_not_change_what_it_learns(tiny_base,
     data = write_data(tmp_path / "data")
     args = ["train", "--data", str(data), "--base", str(tiny_base), "--epochs", "2", "--lr", "1e-2",
             "--rank", "4", "--checkpoint-every", "2", "--precision", "fp32", "--quiet"]
-    save = training._save_checkpoint
-
-    def save_then_stop(*a, **k):
-        save(*a, **k)
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(training, "_save_checkpoint", save_then_stop)
     out = tmp_path / "out"
-    assert cli(args + ["--out", str(out)]) == 130
-    monkeypatch.setattr(training, "_save_checkpoint", save)
+    _interrupt_at_first_checkpoint(args + ["--out", str(out)], monkeypatch)
     assert cli(args + ["--out", str(out), "--resume", "--lr", "1e-3"]) == 2  # another learning rate: refused
     assert cli(args + ["--out", str(out), "--resume", "--max-steps", "2"]) == 0  # stop where the checkpoint is
     assert json.loads((out / "training.json").read_text())["steps"] == 2
