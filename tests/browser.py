@@ -74,7 +74,9 @@ class Browser:
         raise TimeoutError(method)
 
     def goto(self, url: str, timeout: float = 30.0) -> float:
-        """Open url and wait for its load event; returns the seconds it took."""
+        """Open url and wait for its load event; returns the seconds it took. Events of the page before (already
+        sent but not yet read) are drained first, so errors() speaks of this page only."""
+        self.send("Runtime.evaluate", expression="0")
         self.events.clear()
         t0 = time.perf_counter()
         self.send("Page.navigate", url=url)

@@ -88,6 +88,7 @@ def test_pages_load_from_the_server_too(browser, site):
         assert browser.wait_for("document.querySelectorAll('#table tbody tr').length") == 13
         assert browser.errors() == []
     finally:
+        browser.goto("about:blank")  # no request of the page (its icon) still open when the server stops
         server.shutdown()
         server.server_close()
 
