@@ -12,11 +12,12 @@ from agent.instruct.chain import chain_for_plan, label_chain
 from agent.instruct.objects import select_objects
 from agent.instruct.parse import lane_agreement, parse_output
 from agent.instruct.render import render_input, render_output
-from agent.instruct.route_frame import poses_to_route, reference_along, reference_of, route_to_poses, smooth_steps
+from agent.instruct.route_frame import (ACCEL_RANGE, LATERAL_ACCEL, curve_speed_caps, feasible_progress,
+                                       poses_to_route, reference_along, reference_of, route_to_poses, smooth_steps)
 from agent.instruct.rules_ahead import crossing_ahead, cyclists_beside, lane_facts, limit_change_ahead, \
     must_brake_for_limit
 from agent.instruct.settings import REPO_ROOT, load_prompts
-from agent.types import PLAN_TIMES, Crossing, TrafficLight
+from agent.types import PLAN_STEP, PLAN_TIMES, Crossing, TrafficLight
 from tests.synthetic_scenes import LANE_W, scene, vehicle
 
 S = load_prompts(REPO_ROOT / "prompts" / "compact-route.yaml")
@@ -65,8 +66,8 @@ def test_a_lane_change_is_an_offset_toward_the_left_lane():
     assert poses[3, 2] > 0.0 and abs(poses[-1, 2]) < 1e-9  # heading into the change, straight once across
 
 
-def _answer(final_words: str, offsets) -> str:
-    rows = ",".join(f"[5.0,{o:.1f}]" for o in offsets)
+def _answer(final_words: str, offsets, step: float = 5.0) -> str:
+    rows = ",".join(f"[{step:.1f},{o:.1f}]" for o in offsets)
     return f"4. Final action: {final_words}\nTrajectory:\n[{rows}]"
 
 
@@ -249,23 +250,71 @@ STRAIGHT = np.array([[-10.0, 0.0], [400.0, 0.0]])
 def test_smoothing_takes_the_rounding_sawtooth_out_of_a_cruise():
     steps = _written(27.73 * PLAN_TIMES)
     assert np.ptp(steps[:, 0]) == pytest.approx(0.1)  # the written steps alternate 13.8 / 13.9 m
-    smooth = smooth_steps(steps, 0.0)
-    assert np.ptp(smooth[1:, 0]) < 0.05  # nearly constant speed
+    smooth = smooth_steps(steps, reference_along(STRAIGHT), 27.73)
+    assert np.ptp(smooth[1:, 0]) < 0.06  # nearly constant speed
     assert np.abs(np.cumsum(smooth[:, 0]) - 27.73 * PLAN_TIMES).max() < 0.06
 
 
 def test_smoothing_keeps_a_stop_and_never_goes_backwards():
     stop = np.where(PLAN_TIMES < 3.5, 14 * PLAN_TIMES - 2 * PLAN_TIMES ** 2, 24.5)
-    smooth = smooth_steps(_written(stop), 0.0)
+    smooth = smooth_steps(_written(stop), reference_along(STRAIGHT), 14.0, -4.0)  # already braking
     assert (smooth[:, 0] >= 0).all()
-    assert np.abs(np.cumsum(smooth[:, 0]) - stop).max() < 0.2
+    assert np.abs(np.cumsum(smooth[:, 0]) - stop).max() < 0.25
     assert np.cumsum(smooth[:, 0])[-1] == pytest.approx(24.5, abs=0.1)
 
 
 def test_smoothing_moves_sideways_only_while_moving_on():
     steps = np.zeros((16, 2))
     steps[:, 1] = 0.5  # standing still, the answer wants the lane centre 0.5 m to the left
-    assert np.allclose(smooth_steps(steps, 0.0), 0.0)
+    assert np.allclose(smooth_steps(steps, reference_along(STRAIGHT), 0.0), 0.0)
     steps[:, 0] = 4.0  # moving at 8 m/s: it gets there
-    smooth = smooth_steps(steps, 0.0)
+    smooth = smooth_steps(steps, reference_along(STRAIGHT), 8.0)
     assert smooth[0, 1] <= 0.25 * 4.0 + 1e-9 and smooth[-1, 1] == pytest.approx(0.5, abs=0.02)
+
+
+def _speeds(progress: np.ndarray) -> np.ndarray:
+    return np.diff(np.concatenate([[0.0], progress])) / PLAN_STEP
+
+
+def test_a_drivable_profile_is_kept():
+    stop = np.where(PLAN_TIMES < 3.5, 14 * PLAN_TIMES - 2 * PLAN_TIMES ** 2, 24.5)
+    assert np.abs(feasible_progress(stop, 14.0, -4.0) - stop).max() < 0.25
+    assert np.abs(feasible_progress(10.0 * PLAN_TIMES, 10.0) - 10.0 * PLAN_TIMES).max() < 1e-6
+
+
+@pytest.mark.parametrize("written, speed", [(30.0 * PLAN_TIMES, 10.0),  # 10 to 30 m/s in half a second
+                                            (np.zeros(16), 10.0),  # from 10 m/s to a standstill at once
+                                            (np.where(PLAN_TIMES < 4, 2.0, 40.0) * PLAN_TIMES, 5.0)])
+def test_a_profile_no_car_drives_becomes_one_within_the_acceleration_range(written, speed):
+    drivable = feasible_progress(written, speed)
+    accel = np.diff(np.concatenate([[speed], _speeds(drivable)])) / PLAN_STEP
+    assert (accel <= ACCEL_RANGE[1] + 0.05).all() and (accel >= ACCEL_RANGE[0] - 0.05).all()
+    assert (np.diff(drivable) >= 0).all() and drivable[0] >= 0
+    assert np.abs(drivable - written).max() > 1.0  # the written one was not drivable
+
+
+def test_the_parser_drives_route_steps_from_the_ego_speed():
+    parsed = parse_output(_answer("keep speed and go straight", [0.0] * 16, step=10.0), S, scene(speed=10.0))
+    assert parsed.ok
+    speeds = np.hypot(*np.diff(np.vstack([[0.0, 0.0], parsed.poses[:, :2]]), axis=0).T) / PLAN_STEP
+    assert speeds[0] == pytest.approx(10.0 + 0.25 * ACCEL_RANGE[1], abs=0.3)  # not 20 m/s at once
+
+
+def _turn(radius: float) -> np.ndarray:
+    """30 m straight ahead, a quarter circle to the left, then straight on."""
+    arc = np.linspace(0.0, np.pi / 2, 40)
+    circle = np.stack([30.0 + radius * np.sin(arc), radius * (1 - np.cos(arc))], axis=1)
+    return np.vstack([[[0.0, 0.0]], circle, [[30.0 + radius, radius + 50.0]]])
+
+
+def test_a_curve_caps_the_speed_and_the_car_slows_before_it():
+    ref = reference_along(_turn(10.0))
+    written = np.tile([[7.0, 0.0]], (16, 1))  # 14 m/s into a 10 m radius: 19.6 m/s^2 sideways
+    progress = np.cumsum(smooth_steps(written, ref, 14.0)[:, 0])
+    speeds = _speeds(progress)
+    in_curve = (progress > 32.0) & (progress < 30.0 + 10.0 * np.pi / 2 - 2.0)
+    assert in_curve.any()
+    assert (speeds[in_curve] ** 2 / 10.0 <= LATERAL_ACCEL * 1.3).all()
+    assert speeds[2] < 12.0  # braking has begun before the curve
+    assert np.allclose(curve_speed_caps(reference_along(STRAIGHT), 14.0 * PLAN_TIMES), np.sqrt(LATERAL_ACCEL / 1e-6))
+

@@ -24,7 +24,7 @@ from agent.instruct.chain import Chain, CollisionNote
 from agent.instruct.route_frame import (STRAIGHT_AHEAD, reference_along, reference_of, route_to_poses,
                                        smooth_steps)
 from agent.instruct.settings import FINAL_ACTIONS, KEEP_IN_PLACE, PromptSettings
-from agent.types import PLAN_POSES, Scene
+from agent.types import PLAN_POSES, PLAN_STEP, Scene
 
 REVERSE_TOLERANCE = 0.5  # m: a route step may go back this little (rounding), no more
 
@@ -49,7 +49,8 @@ class ParseResult:
 def parse_output(text: str, settings: PromptSettings, scene: Scene | None = None) -> ParseResult:
     """Read a response. `text` may be anything; a non-string is reported, not raised. A route-relative
     trajectory becomes poses along `scene`'s route path (without a scene: along a straight line ahead), its
-    rounding smoothed out (route_frame.smooth_steps)."""
+    progress made drivable from the ego's speed and acceleration and its rounding smoothed out
+    (route_frame.smooth_steps; without a scene, from the first step's speed)."""
     if not isinstance(text, str):
         return ParseResult(False, f"expected text, got {type(text).__name__}", None, None)
     marker = settings.output["trajectory"]
@@ -64,7 +65,11 @@ def parse_output(text: str, settings: PromptSettings, scene: Scene | None = None
     steps, reason = parse_route_steps(text[cut + len(marker):], settings)
     if steps is None:
         return ParseResult(False, reason, None, chain)
-    poses = route_to_poses(smooth_steps(steps, ref.d_ego), ref)
+    if scene is not None:
+        speed, accel = float(scene.ego.speed), float(scene.ego.accel) if np.isfinite(scene.ego.accel) else 0.0
+    else:
+        speed, accel = float(steps[0, 0]) / PLAN_STEP, 0.0
+    poses = route_to_poses(smooth_steps(steps, ref, speed, accel), ref)
     return ParseResult(True, "ok", poses, chain, lane_agreement(chain, steps, settings), steps)
 
 

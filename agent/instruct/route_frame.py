@@ -12,12 +12,19 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
+from scipy.optimize import minimize
 
 from agent import geometry
-from agent.types import PLAN_TIMES, Scene
+from agent.types import PLAN_STEP, PLAN_TIMES, Scene
 
 STRAIGHT_AHEAD = np.array([[-10.0, 0.0], [300.0, 0.0]])  # ego frame: the reference without any lane
-SMOOTHING = 0.03  # the smoothing spline's weight on curvature: takes out 0.1 m rounding, keeps a hard stop
+SMOOTHING = 0.03  # the offsets' smoothing spline's weight on curvature: takes out 0.1 m rounding
+ACCEL_RANGE = (-6.0, 2.4)  # m/s^2 a planned progress profile keeps to (nuPlan's comfort bound when speeding up)
+LATERAL_ACCEL = 3.0  # m/s^2: a curve caps the planned speed at sqrt(LATERAL_ACCEL / curvature)
+CAP_ROUNDS = 2  # refits with the curve caps where the fitted progress goes
+CURVATURE_CHORD = 2.0  # m either side of a point over which the reference's curvature is measured
+JERK_WEIGHT = 0.03  # m^2 of step-progress error the fit trades for a 1 m/s^2 change of acceleration between steps
+POSITION_WEIGHT = 0.3  # the weight of the cumulative progress error beside each step's
 LATERAL_SLOPE = 0.25  # a car moves sideways only as it moves on: at most 0.25 m of offset per metre of progress
 
 
@@ -73,22 +80,74 @@ def route_to_poses(steps: np.ndarray, ref: Reference) -> np.ndarray:
     return geometry.path_frame_to_poses(sd, ref.line, ref.s, ref.s_ego, ref.d_ego)
 
 
-def smooth_steps(steps: np.ndarray, d_ego: float) -> np.ndarray:
-    """The written steps with their rounding taken out: the cumulative progress and the offsets, each anchored at
-    the ego's state at t = 0, through a cubic smoothing spline over the plan's times. Steps written to 0.1 m make
-    the speed alternate by up to 0.2 m/s from one 0.5 s step to the next, which a follower turns into jerk; the
-    spline keeps the profile within a few centimetres (about 0.15 m in a 4 m/s^2 stop) and never moves backwards.
-    The offset then changes by at most LATERAL_SLOPE per metre of progress (no sideways hop at a standstill)."""
+def feasible_progress(progress: np.ndarray, speed: float, accel: float = 0.0,
+                      caps: np.ndarray | None = None) -> np.ndarray:
+    """The cumulative progress at PLAN_TIMES a car can drive from `speed` (m/s) and `accel` (m/s^2) that comes
+    closest to the written one, each step's speed capped at caps[k] (m/s) where given. The car holds one
+    acceleration per 0.5 s step, within ACCEL_RANGE; its speed stays at or above 0 and, over step k, at or below
+    caps[k] (where braking from `speed` gets there).
+    Least squares (scipy's SLSQP) on each step's progress, POSITION_WEIGHT on the cumulative progress and
+    JERK_WEIGHT on each change of acceleration (the first from `accel`)."""
+    dt, n = PLAN_STEP, len(PLAN_TIMES)
+    steps = np.diff(np.concatenate([[0.0], np.asarray(progress, dtype=float)]))
+    top = np.full(n, 1e3)
+    if caps is not None:
+        steps = np.minimum(steps, np.asarray(caps) * dt)
+        top = np.minimum(top, np.minimum(caps, np.append(caps[1:], np.inf)))  # a knot ends one step, starts the next
+    top = np.maximum(top, speed + ACCEL_RANGE[0] * dt * np.arange(1, n + 1))
+    i, j = np.meshgrid(np.arange(1, n + 1), np.arange(n), indexing="ij")
+    reach = np.where(j < i, dt * dt * (i - j - 0.5), 0.0)  # progress at t_i per m/s^2 held over step j
+    per_step = np.diff(np.vstack([np.zeros(n), reach]), axis=0)  # each step's progress per m/s^2
+    change = np.eye(n) - np.eye(n, k=-1)
+    rows = np.vstack([per_step, np.sqrt(POSITION_WEIGHT) * reach, np.sqrt(JERK_WEIGHT) * change])
+    goal = np.concatenate([steps - speed * dt, np.sqrt(POSITION_WEIGHT) * (np.cumsum(steps) - speed * PLAN_TIMES),
+                           np.sqrt(JERK_WEIGHT) * accel * np.eye(n)[0]])
+    gain = np.tril(np.ones((n, n))) * dt  # speed at the end of step k per m/s^2 held over steps <= k
+    fit = minimize(lambda a: 0.5 * np.sum((rows @ a - goal) ** 2), np.zeros(n),
+                   jac=lambda a: rows.T @ (rows @ a - goal), method="SLSQP", bounds=[ACCEL_RANGE] * n,
+                   options={"ftol": 1e-10, "maxiter": 200},
+                   constraints=[{"type": "ineq", "fun": lambda a: speed + gain @ a, "jac": lambda a: gain},
+                                {"type": "ineq", "fun": lambda a: top - speed - gain @ a, "jac": lambda a: -gain}])
+    return np.maximum.accumulate(np.maximum(speed * PLAN_TIMES + reach @ fit.x, 0.0))
+
+
+def curvature(ref: Reference, s: np.ndarray) -> np.ndarray:
+    """The reference's curvature (1/m, left positive) at arc lengths s, from headings CURVATURE_CHORD m apart."""
+    before = geometry.smooth_heading(ref.line, ref.s, s - CURVATURE_CHORD, CURVATURE_CHORD)
+    after = geometry.smooth_heading(ref.line, ref.s, s + CURVATURE_CHORD, CURVATURE_CHORD)
+    return geometry.wrap_angle(after - before) / (2 * CURVATURE_CHORD)
+
+
+def curve_speed_caps(ref: Reference, progress: np.ndarray) -> np.ndarray:
+    """The highest speed (m/s) of each 0.5 s step ending at cumulative `progress`: sqrt(LATERAL_ACCEL / curvature)
+    over the stretch of the reference the step covers."""
+    ends = ref.s_ego + np.concatenate([[0.0], np.asarray(progress, dtype=float)])
+    s = ends[:-1, None] + np.diff(ends)[:, None] * np.linspace(0.0, 1.0, 5)[None]
+    kappa = np.abs(curvature(ref, s)).max(axis=1)
+    return np.sqrt(LATERAL_ACCEL / np.maximum(kappa, 1e-6))
+
+
+def smooth_steps(steps: np.ndarray, ref: Reference, speed: float, accel: float = 0.0) -> np.ndarray:
+    """The written steps as a car drives them from the ego's state along `ref`. The progress goes through
+    feasible_progress, its speed capped in curves (curve_speed_caps where the written steps go, then CAP_ROUNDS
+    times where the fitted ones go); the fit also takes out the 0.1 m rounding (written steps make the speed
+    alternate by up to 0.2 m/s from one step to the next, which a follower turns into jerk). The offsets go through a cubic smoothing
+    spline anchored at the ego's offset, then change by at most LATERAL_SLOPE per metre of progress (no sideways hop
+    at a standstill)."""
     steps = np.asarray(steps, dtype=float).reshape(-1, 2)
+    written = np.cumsum(steps[:, 0])
+    caps = curve_speed_caps(ref, written)
+    progress = feasible_progress(written, speed, accel, caps)
+    for _ in range(CAP_ROUNDS):  # the caps where the fitted steps go, then the fit again
+        caps = np.minimum(caps, curve_speed_caps(ref, progress))
+        progress = feasible_progress(written, speed, accel, caps)
     t = np.concatenate([[0.0], PLAN_TIMES])
     weights = np.ones_like(t)
     weights[0] = 1e3  # the start is where the ego is
-    progress = make_smoothing_spline(t, np.concatenate([[0.0], np.cumsum(steps[:, 0])]), w=weights,
-                                     lam=SMOOTHING)(PLAN_TIMES)
-    progress = np.maximum.accumulate(np.maximum(progress, 0.0))
-    wanted = make_smoothing_spline(t, np.concatenate([[d_ego], steps[:, 1]]), w=weights, lam=SMOOTHING)(PLAN_TIMES)
+    wanted = make_smoothing_spline(t, np.concatenate([[ref.d_ego], steps[:, 1]]), w=weights,
+                                   lam=SMOOTHING)(PLAN_TIMES)
     advance = np.diff(np.concatenate([[0.0], progress]))
-    offset, d = np.empty_like(wanted), d_ego
+    offset, d = np.empty_like(wanted), ref.d_ego
     for k, (goal, ds) in enumerate(zip(wanted, advance)):
         d += float(np.clip(goal - d, -LATERAL_SLOPE * ds, LATERAL_SLOPE * ds))
         offset[k] = d
