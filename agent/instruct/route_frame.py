@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
-from scipy.optimize import minimize
+from scipy.optimize import lsq_linear
 
 from agent import geometry
 from agent.types import PLAN_STEP, PLAN_TIMES, Scene
@@ -25,6 +25,8 @@ CAP_ROUNDS = 2  # refits with the curve caps where the fitted progress goes
 CURVATURE_CHORD = 2.0  # m either side of a point over which the reference's curvature is measured
 JERK_WEIGHT = 0.03  # m^2 of step-progress error the fit trades for a 1 m/s^2 change of acceleration between steps
 POSITION_WEIGHT = 0.3  # the weight of the cumulative progress error beside each step's
+SPEED_BOUND_WEIGHT = 30.0  # a broken speed bound's row: 1 m/s over it weighs as 30 m of step progress
+BOUND_ROUNDS = 4  # fits at most, each holding the speed bounds the one before broke
 LATERAL_SLOPE = 0.25  # a car moves sideways only as it moves on: at most 0.25 m of offset per metre of progress
 
 
@@ -85,9 +87,9 @@ def feasible_progress(progress: np.ndarray, speed: float, accel: float = 0.0,
     """The cumulative progress at PLAN_TIMES a car can drive from `speed` (m/s) and `accel` (m/s^2) that comes
     closest to the written one, each step's speed capped at caps[k] (m/s) where given. The car holds one
     acceleration per 0.5 s step, within ACCEL_RANGE; its speed stays at or above 0 and, over step k, at or below
-    caps[k] (where braking from `speed` gets there).
-    Least squares (scipy's SLSQP) on each step's progress, POSITION_WEIGHT on the cumulative progress and
-    JERK_WEIGHT on each change of acceleration (the first from `accel`)."""
+    caps[k] (where braking from `speed` gets there). Bounded least squares (scipy's lsq_linear) on each step's
+    progress, POSITION_WEIGHT on the cumulative progress and JERK_WEIGHT on each change of acceleration (the first
+    from `accel`); a speed bound the fit breaks is held by a stiff row and the fit repeated (BOUND_ROUNDS)."""
     dt, n = PLAN_STEP, len(PLAN_TIMES)
     steps = np.diff(np.concatenate([[0.0], np.asarray(progress, dtype=float)]))
     top = np.full(n, 1e3)
@@ -103,12 +105,18 @@ def feasible_progress(progress: np.ndarray, speed: float, accel: float = 0.0,
     goal = np.concatenate([steps - speed * dt, np.sqrt(POSITION_WEIGHT) * (np.cumsum(steps) - speed * PLAN_TIMES),
                            np.sqrt(JERK_WEIGHT) * accel * np.eye(n)[0]])
     gain = np.tril(np.ones((n, n))) * dt  # speed at the end of step k per m/s^2 held over steps <= k
-    fit = minimize(lambda a: 0.5 * np.sum((rows @ a - goal) ** 2), np.zeros(n),
-                   jac=lambda a: rows.T @ (rows @ a - goal), method="SLSQP", bounds=[ACCEL_RANGE] * n,
-                   options={"ftol": 1e-10, "maxiter": 200},
-                   constraints=[{"type": "ineq", "fun": lambda a: speed + gain @ a, "jac": lambda a: gain},
-                                {"type": "ineq", "fun": lambda a: top - speed - gain @ a, "jac": lambda a: -gain}])
-    return np.maximum.accumulate(np.maximum(speed * PLAN_TIMES + reach @ fit.x, 0.0))
+    low, high = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)  # speed bounds held as stiff rows
+    for _ in range(BOUND_ROUNDS):
+        w = SPEED_BOUND_WEIGHT
+        a = lsq_linear(np.vstack([rows, w * gain[low], w * gain[high]]),
+                       np.concatenate([goal, w * np.full(low.sum(), -speed), w * (top[high] - speed)]),
+                       bounds=ACCEL_RANGE, method="bvls").x
+        v = speed + gain @ a
+        below, above = (v < -1e-3) & ~low, (v > top + 1e-3) & ~high
+        if not (below.any() or above.any()):
+            break
+        low, high = low | below, high | above
+    return np.maximum.accumulate(np.maximum(speed * PLAN_TIMES + reach @ a, 0.0))
 
 
 def curvature(ref: Reference, s: np.ndarray) -> np.ndarray:
