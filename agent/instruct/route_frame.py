@@ -5,6 +5,8 @@ centreline, else a straight line ahead), extended straight past both ends. Step 
 centre moves along the reference in the k-th 0.5 s (m) and how far left of its centre it then is (m, right
 negative); a lane change is an offset toward the neighbouring lane's centre. Converting to and from the Plan's
 ego-frame poses is pure geometry (agent.geometry), so planners, the follower and the monitors stay as they are.
+Written steps are made drivable first (smooth_steps): the progress a car can drive from the ego's speed and
+acceleration, slower in curves, and offsets that move only as the car moves on.
 """
 from __future__ import annotations
 
