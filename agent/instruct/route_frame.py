@@ -84,6 +84,22 @@ def route_to_poses(steps: np.ndarray, ref: Reference) -> np.ndarray:
     return geometry.path_frame_to_poses(sd, ref.line, ref.s, ref.s_ego, ref.d_ego)
 
 
+def _fit_matrices() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The progress fit's constant matrices over the plan's steps, per m/s^2 held over step j: `reach` (progress at
+    t_i), `gain` (speed at the end of step i) and the least-squares rows (each step's progress, the weighted
+    cumulative progress, the weighted changes of acceleration)."""
+    dt, n = PLAN_STEP, len(PLAN_TIMES)
+    i, j = np.meshgrid(np.arange(1, n + 1), np.arange(n), indexing="ij")
+    reach = np.where(j < i, dt * dt * (i - j - 0.5), 0.0)
+    per_step = np.diff(np.vstack([np.zeros(n), reach]), axis=0)
+    change = np.eye(n) - np.eye(n, k=-1)
+    rows = np.vstack([per_step, np.sqrt(POSITION_WEIGHT) * reach, np.sqrt(JERK_WEIGHT) * change])
+    return reach, np.tril(np.ones((n, n))) * dt, rows
+
+
+_FIT_MATRICES = _fit_matrices()
+
+
 def feasible_progress(progress: np.ndarray, speed: float, accel: float = 0.0,
                       caps: np.ndarray | None = None) -> np.ndarray:
     """The cumulative progress at PLAN_TIMES a car can drive from `speed` (m/s) and `accel` (m/s^2) that comes
@@ -99,17 +115,12 @@ def feasible_progress(progress: np.ndarray, speed: float, accel: float = 0.0,
         steps = np.minimum(steps, np.asarray(caps) * dt)
         top = np.minimum(top, np.minimum(caps, np.append(caps[1:], np.inf)))  # a knot ends one step, starts the next
     top = np.maximum(top, speed + ACCEL_RANGE[0] * dt * np.arange(1, n + 1))
-    i, j = np.meshgrid(np.arange(1, n + 1), np.arange(n), indexing="ij")
-    reach = np.where(j < i, dt * dt * (i - j - 0.5), 0.0)  # progress at t_i per m/s^2 held over step j
-    per_step = np.diff(np.vstack([np.zeros(n), reach]), axis=0)  # each step's progress per m/s^2
-    change = np.eye(n) - np.eye(n, k=-1)
-    rows = np.vstack([per_step, np.sqrt(POSITION_WEIGHT) * reach, np.sqrt(JERK_WEIGHT) * change])
+    reach, gain, rows = _FIT_MATRICES
     goal = np.concatenate([steps - speed * dt, np.sqrt(POSITION_WEIGHT) * (np.cumsum(steps) - speed * PLAN_TIMES),
                            np.sqrt(JERK_WEIGHT) * accel * np.eye(n)[0]])
-    gain = np.tril(np.ones((n, n))) * dt  # speed at the end of step k per m/s^2 held over steps <= k
     low, high = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)  # speed bounds held as stiff rows
+    w = SPEED_BOUND_WEIGHT
     for _ in range(BOUND_ROUNDS):
-        w = SPEED_BOUND_WEIGHT
         a = lsq_linear(np.vstack([rows, w * gain[low], w * gain[high]]),
                        np.concatenate([goal, w * np.full(low.sum(), -speed), w * (top[high] - speed)]),
                        bounds=ACCEL_RANGE, method="bvls").x
