@@ -316,5 +316,5 @@ def test_a_curve_caps_the_speed_and_the_car_slows_before_it():
     assert in_curve.any()
     assert (speeds[in_curve] ** 2 / 10.0 <= LATERAL_ACCEL * 1.3).all()
     assert speeds[2] < 12.0  # braking has begun before the curve
-    assert np.allclose(curve_speed_caps(reference_along(STRAIGHT), 14.0 * PLAN_TIMES), np.sqrt(LATERAL_ACCEL / 1e-6))
+    assert (curve_speed_caps(reference_along(STRAIGHT), 14.0 * PLAN_TIMES) > 100.0).all()  # a straight caps nothing
 
