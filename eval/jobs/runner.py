@@ -22,7 +22,7 @@ from eval.scenarios.suite import SCENARIO_DURATION, Scenario, Suite
 
 MODES = ("open", "nr", "r")
 PLAN_HORIZON = 8.0  # s of expert future an open-loop plan is compared with
-DEFAULT_TIMEOUT = 300.0  # s per job
+DEFAULT_TIMEOUT = 1800.0  # s per job: a reference run on the real city scenario takes up to 16 min on a loaded machine
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,8 @@ def add_parser(sub) -> None:
     p.add_argument("--out", type=Path, default=None, help="run folder: results.jsonl, logs, reports")
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool or Ray")
     p.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray on 127.0.0.1)")
-    p.add_argument("--timeout", type=positive("--timeout"), default=300.0, help="seconds per job before it is killed")
+    p.add_argument("--timeout", type=positive("--timeout"), default=1800.0,
+                   help="seconds per job before it is killed (the real city scenario's runs take up to 16 min)")
     p.add_argument("--gifs", action="store_true", help="animate the worst scenarios of the report into GIFs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--compare", nargs="+", type=Path, metavar="RUN", help="print runs' tables side by side")
