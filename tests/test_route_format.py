@@ -12,13 +12,14 @@ from agent.instruct.chain import chain_for_plan, label_chain
 from agent.instruct.objects import select_objects
 from agent.instruct.parse import lane_agreement, parse_output
 from agent.instruct.render import render_input, render_output
-from agent.instruct.route_frame import (ACCEL_RANGE, LATERAL_ACCEL, curve_speed_caps, feasible_progress,
-                                       poses_to_route, reference_along, reference_of, route_to_poses, smooth_steps)
+from agent.instruct.route_frame import (ACCEL_RANGE, LATERAL_ACCEL, LIMIT_MARGIN, curve_speed_caps,
+                                       feasible_progress, limits_of, poses_to_route, reference_along, reference_of,
+                                       route_to_poses, smooth_steps)
 from agent.instruct.rules_ahead import crossing_ahead, cyclists_beside, lane_facts, limit_change_ahead, \
     must_brake_for_limit
 from agent.instruct.settings import REPO_ROOT, load_prompts
 from agent.types import PLAN_STEP, PLAN_TIMES, Crossing, TrafficLight
-from tests.synthetic_scenes import LANE_W, scene, vehicle
+from tests.synthetic_scenes import LANE_W, LIMIT, scene, vehicle
 
 S = load_prompts(REPO_ROOT / "prompts" / "compact-route.yaml")
 
@@ -318,3 +319,32 @@ def test_a_curve_caps_the_speed_and_the_car_slows_before_it():
     assert speeds[2] < 12.0  # braking has begun before the curve
     assert (curve_speed_caps(reference_along(STRAIGHT), 14.0 * PLAN_TIMES) > 100.0).all()  # a straight caps nothing
 
+
+
+def test_a_lower_limit_ahead_caps_the_speed_and_the_car_slows_before_it():
+    ref = reference_along(STRAIGHT)  # the ego is 10 m from the line's start
+    limits = (np.array([0.0, 50.0]), np.array([20.0, 10.0]))  # 20 m/s, then 10 m/s from 40 m ahead of the ego on
+    written = np.tile([[7.0, 0.0]], (16, 1))  # 14 m/s throughout
+    progress = np.cumsum(smooth_steps(written, ref, 14.0, limits=limits)[:, 0])
+    speeds = _speeds(progress)
+    past = progress > 40.0  # steps that end past the change
+    assert past.any()
+    assert (speeds[past] <= 10.0 - LIMIT_MARGIN + 0.05).all()
+    assert speeds[~past].min() < 12.0  # braking has begun before the change
+
+
+def test_a_plan_within_the_limit_is_left_as_it_is():
+    ref = reference_along(STRAIGHT)
+    written = np.tile([[7.0, 0.0]], (16, 1))
+    free = smooth_steps(written, ref, 14.0)
+    assert np.allclose(smooth_steps(written, ref, 14.0, limits=(np.zeros(1), np.array([20.0]))), free)
+    assert np.allclose(smooth_steps(written, ref, 14.0, limits=(np.zeros(1), np.array([np.nan]))), free)
+
+
+def test_the_parser_keeps_route_steps_within_the_lane_limit():
+    sc = scene(speed=12.0)
+    assert limits_of(sc) is not None
+    parsed = parse_output(_answer("accelerate and go straight", [0.0] * 16, step=10.0), S, sc)  # 20 m/s written
+    assert parsed.ok
+    speeds = np.hypot(*np.diff(np.vstack([[0.0, 0.0], parsed.poses[:, :2]]), axis=0).T) / PLAN_STEP
+    assert speeds.max() <= LIMIT - LIMIT_MARGIN + 0.05

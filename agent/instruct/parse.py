@@ -21,8 +21,8 @@ import numpy as np
 
 from agent.geometry import steps_to_poses, wrap_angle
 from agent.instruct.chain import Chain, CollisionNote
-from agent.instruct.route_frame import (STRAIGHT_AHEAD, reference_along, reference_of, route_to_poses,
-                                       smooth_steps)
+from agent.instruct.route_frame import (STRAIGHT_AHEAD, limits_of, reference_along, reference_of,
+                                       route_to_poses, smooth_steps)
 from agent.instruct.settings import FINAL_ACTIONS, KEEP_IN_PLACE, PromptSettings
 from agent.types import PLAN_POSES, PLAN_STEP, Scene
 
@@ -49,8 +49,8 @@ class ParseResult:
 def parse_output(text: str, settings: PromptSettings, scene: Scene | None = None) -> ParseResult:
     """Read a response. `text` may be anything; a non-string is reported, not raised. A route-relative
     trajectory becomes poses along `scene`'s route path (without a scene: along a straight line ahead), its
-    progress made drivable from the ego's speed and acceleration and its rounding smoothed out
-    (route_frame.smooth_steps; without a scene, from the first step's speed)."""
+    progress made drivable from the ego's speed and acceleration, within the lane limits, and its rounding smoothed
+    out (route_frame.smooth_steps; without a scene, from the first step's speed and without limits)."""
     if not isinstance(text, str):
         return ParseResult(False, f"expected text, got {type(text).__name__}", None, None)
     marker = settings.output["trajectory"]
@@ -69,7 +69,8 @@ def parse_output(text: str, settings: PromptSettings, scene: Scene | None = None
         speed, accel = float(scene.ego.speed), float(scene.ego.accel) if np.isfinite(scene.ego.accel) else 0.0
     else:
         speed, accel = float(steps[0, 0]) / PLAN_STEP, 0.0
-    poses = route_to_poses(smooth_steps(steps, ref, speed, accel), ref)
+    limits = limits_of(scene) if scene is not None else None
+    poses = route_to_poses(smooth_steps(steps, ref, speed, accel, limits), ref)
     return ParseResult(True, "ok", poses, chain, lane_agreement(chain, steps, settings), steps)
 
 

@@ -6,7 +6,7 @@ centre moves along the reference in the k-th 0.5 s (m) and how far left of its c
 negative); a lane change is an offset toward the neighbouring lane's centre. Converting to and from the Plan's
 ego-frame poses is pure geometry (agent.geometry), so planners, the follower and the monitors stay as they are.
 Written steps are made drivable first (smooth_steps): the progress a car can drive from the ego's speed and
-acceleration, slower in curves, and offsets that move only as the car moves on.
+acceleration, slower in curves and never over the lane's limit, and offsets that move only as the car moves on.
 """
 from __future__ import annotations
 
@@ -23,7 +23,8 @@ STRAIGHT_AHEAD = np.array([[-10.0, 0.0], [300.0, 0.0]])  # ego frame: the refere
 SMOOTHING = 0.03  # the offsets' smoothing spline's weight on curvature: takes out 0.1 m rounding
 ACCEL_RANGE = (-6.0, 2.4)  # m/s^2 a planned progress profile keeps to (nuPlan's comfort bound when speeding up)
 LATERAL_ACCEL = 3.0  # m/s^2: a curve caps the planned speed at sqrt(LATERAL_ACCEL / curvature)
-CAP_ROUNDS = 2  # refits with the curve caps where the fitted progress goes
+LIMIT_MARGIN = 0.1  # m/s a planned speed stays below the lane's limit (the follower may overshoot a little)
+CAP_ROUNDS = 2  # refits with the speed caps where the fitted progress goes
 CURVATURE_CHORD = 2.0  # m either side of a point over which the reference's curvature is measured
 JERK_WEIGHT = 0.03  # m^2 of step-progress error the fit trades for a 1 m/s^2 change of acceleration between steps
 POSITION_WEIGHT = 0.3  # the weight of the cumulative progress error beside each step's
@@ -139,28 +140,60 @@ def curvature(ref: Reference, s: np.ndarray) -> np.ndarray:
     return geometry.wrap_angle(after - before) / (2 * CURVATURE_CHORD)
 
 
+def _step_stretches(ref: Reference, progress: np.ndarray) -> np.ndarray:
+    """Five arc lengths on the reference over each 0.5 s step ending at cumulative `progress` (steps x 5)."""
+    ends = ref.s_ego + np.concatenate([[0.0], np.asarray(progress, dtype=float)])
+    return ends[:-1, None] + np.diff(ends)[:, None] * np.linspace(0.0, 1.0, 5)[None]
+
+
 def curve_speed_caps(ref: Reference, progress: np.ndarray) -> np.ndarray:
     """The highest speed (m/s) of each 0.5 s step ending at cumulative `progress`: sqrt(LATERAL_ACCEL / curvature)
     over the stretch of the reference the step covers."""
-    ends = ref.s_ego + np.concatenate([[0.0], np.asarray(progress, dtype=float)])
-    s = ends[:-1, None] + np.diff(ends)[:, None] * np.linspace(0.0, 1.0, 5)[None]
-    kappa = np.abs(curvature(ref, s)).max(axis=1)
+    kappa = np.abs(curvature(ref, _step_stretches(ref, progress))).max(axis=1)
     return np.sqrt(LATERAL_ACCEL / np.maximum(kappa, 1e-6))
 
 
-def smooth_steps(steps: np.ndarray, ref: Reference, speed: float, accel: float = 0.0) -> np.ndarray:
+def limits_of(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
+    """The lane limits (m/s) along the reference of reference_of(scene), as (arc lengths, limit from there on);
+    without a route path the approach lane's limit throughout; None when the scene knows no limit."""
+    if scene.paths and len(scene.paths[0].points) >= 2:
+        path = scene.paths[0]
+        return np.asarray(path.s, dtype=float), np.asarray(path.speed_limit, dtype=float)
+    if np.isfinite(scene.speed_limit) and scene.speed_limit > 0:
+        return np.zeros(1), np.array([float(scene.speed_limit)])
+    return None
+
+
+def limit_speed_caps(ref: Reference, limits: tuple[np.ndarray, np.ndarray], progress: np.ndarray) -> np.ndarray:
+    """The highest speed (m/s) of each 0.5 s step ending at cumulative `progress`: the lowest lane limit over the
+    stretch of the reference the step covers, less LIMIT_MARGIN (an unknown limit caps nothing)."""
+    s_limits, limit = limits
+    at = np.clip(np.searchsorted(s_limits, _step_stretches(ref, progress), side="right") - 1, 0, len(limit) - 1)
+    caps = np.where(np.isfinite(limit) & (limit > 0), limit - LIMIT_MARGIN, np.inf)
+    return caps[at].min(axis=1)
+
+
+def speed_caps(ref: Reference, limits: tuple[np.ndarray, np.ndarray] | None, progress: np.ndarray) -> np.ndarray:
+    """Each step's highest speed (m/s): curve_speed_caps, and limit_speed_caps where the limits are known."""
+    caps = curve_speed_caps(ref, progress)
+    return caps if limits is None else np.minimum(caps, limit_speed_caps(ref, limits, progress))
+
+
+def smooth_steps(steps: np.ndarray, ref: Reference, speed: float, accel: float = 0.0,
+                 limits: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """The written steps as a car drives them from the ego's state along `ref`. The progress goes through
-    feasible_progress, its speed capped in curves (curve_speed_caps where the written steps go, then CAP_ROUNDS
-    times where the fitted ones go); the fit also takes out the 0.1 m rounding (written steps make the speed
+    feasible_progress, its speed capped in curves and at the lane `limits` (limits_of; speed_caps where the written
+    steps go, then CAP_ROUNDS times where the fitted ones go); the fit also takes out the 0.1 m rounding (written
+    steps make the speed
     alternate by up to 0.2 m/s from one step to the next, which a follower turns into jerk). The offsets go through
     a cubic smoothing spline anchored at the ego's offset, then change by at most LATERAL_SLOPE per metre of
     progress (no sideways hop at a standstill)."""
     steps = np.asarray(steps, dtype=float).reshape(-1, 2)
     written = np.cumsum(steps[:, 0])
-    caps = curve_speed_caps(ref, written)
+    caps = speed_caps(ref, limits, written)
     progress = feasible_progress(written, speed, accel, caps)
     for _ in range(CAP_ROUNDS):  # the caps where the fitted steps go, then the fit again
-        caps = np.minimum(caps, curve_speed_caps(ref, progress))
+        caps = np.minimum(caps, speed_caps(ref, limits, progress))
         progress = feasible_progress(written, speed, accel, caps)
     t = np.concatenate([[0.0], PLAN_TIMES])
     weights = np.ones_like(t)
