@@ -320,7 +320,6 @@ def test_a_curve_caps_the_speed_and_the_car_slows_before_it():
     assert (curve_speed_caps(reference_along(STRAIGHT), 14.0 * PLAN_TIMES) > 100.0).all()  # a straight caps nothing
 
 
-
 def test_a_lower_limit_ahead_caps_the_speed_and_the_car_slows_before_it():
     ref = reference_along(STRAIGHT)  # the ego is 10 m from the line's start
     limits = (np.array([0.0, 50.0]), np.array([20.0, 10.0]))  # 20 m/s, then 10 m/s from 40 m ahead of the ego on

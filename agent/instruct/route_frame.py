@@ -184,10 +184,9 @@ def smooth_steps(steps: np.ndarray, ref: Reference, speed: float, accel: float =
     """The written steps as a car drives them from the ego's state along `ref`. The progress goes through
     feasible_progress, its speed capped in curves and at the lane `limits` (limits_of; speed_caps where the written
     steps go, then CAP_ROUNDS times where the fitted ones go); the fit also takes out the 0.1 m rounding (written
-    steps make the speed
-    alternate by up to 0.2 m/s from one step to the next, which a follower turns into jerk). The offsets go through
-    a cubic smoothing spline anchored at the ego's offset, then change by at most LATERAL_SLOPE per metre of
-    progress (no sideways hop at a standstill)."""
+    steps make the speed alternate by up to 0.2 m/s from one step to the next, which a follower turns into jerk).
+    The offsets go through a cubic smoothing spline anchored at the ego's offset, then change by at most
+    LATERAL_SLOPE per metre of progress (no sideways hop at a standstill)."""
     steps = np.asarray(steps, dtype=float).reshape(-1, 2)
     written = np.cumsum(steps[:, 0])
     caps = speed_caps(ref, limits, written)
