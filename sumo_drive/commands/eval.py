@@ -9,6 +9,7 @@ from pathlib import Path
 
 from agent.config_files import ConfigError
 from agent.planners import LLM_PLANNERS, PLANNER_NAMES
+from eval.jobs.runner import DEFAULT_TIMEOUT
 from eval.scenarios.networks import GENERATED
 from sumo_drive.commands.common import add_model_arguments, count, parse_seeds, positive
 
@@ -32,7 +33,7 @@ def add_parser(sub) -> None:
     p.add_argument("--out", type=Path, default=None, help="run folder: results.jsonl, logs, reports")
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool or Ray")
     p.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray on 127.0.0.1)")
-    p.add_argument("--timeout", type=positive("--timeout"), default=1800.0,
+    p.add_argument("--timeout", type=positive("--timeout"), default=DEFAULT_TIMEOUT,
                    help="seconds per job before it is killed (the real city scenario's runs take up to 16 min)")
     p.add_argument("--gifs", action="store_true", help="animate the worst scenarios of the report into GIFs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
