@@ -132,6 +132,11 @@ class Scene:
     drivable_area: Any  # shapely geometry in the ego frame (lanes and junctions near the ego)
     route_remaining: float  # m of route left ahead of the ego
 
+    @property
+    def route_path(self) -> RoutePath | None:
+        """The route path in the ego's current lane (`paths[0]`), None when there is none of two points or more."""
+        return self.paths[0] if self.paths and len(self.paths[0].points) >= 2 else None
+
 
 @dataclass(frozen=True, slots=True)
 class Plan:

@@ -130,9 +130,9 @@ def speed_limit_state(scene: Scene, settings: PromptSettings) -> str:
 
 def lane_contact(scene: Scene) -> str | None:
     """'left' / 'right' when a corner of the ego's box lies beyond its current lane's line, else None."""
-    if not scene.paths or len(scene.paths[0].points) < 2:
+    path = scene.route_path
+    if path is None:
         return None
-    path = scene.paths[0]
     pts = np.asarray(path.points, dtype=float)
     tangent = (pts[1] - pts[0]) / max(float(np.linalg.norm(pts[1] - pts[0])), 1e-9)
     line = np.vstack([pts[0] - scene.ego.length * tangent, pts])  # the path starts at the ego's centre
@@ -173,9 +173,9 @@ def _direction(scene: Scene, future: np.ndarray, settings: PromptSettings) -> st
 
 def _lane_change_side(scene: Scene, future: np.ndarray, offset: float) -> str | None:
     """Whether the future ends beside the current lane's route path (within the path's length)."""
-    if not scene.paths or len(scene.paths[0].points) < 2:
+    path = scene.route_path
+    if path is None:
         return None
-    path = scene.paths[0]
     s, lateral = geometry.project_to_polyline(np.asarray(future)[-1:, :2], path.points, path.s)
     if not 0.0 < float(s[0]) < path.length - 1.0 or abs(float(lateral[0])) < offset:
         return None

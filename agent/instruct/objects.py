@@ -76,9 +76,9 @@ def leader_of(scene: Scene, objects: list[RenderedObject]) -> Leader | None:
     """The nearest shown object whose box reaches into the ego's corridor (its width plus LEADER_MARGIN each side,
     around the ego's offset from the path) ahead of its front bumper on the current route path (`scene.paths[0]`);
     None when no shown object is in the way or the scene has no path."""
-    if not objects or not scene.paths or len(scene.paths[0].points) < 2:
+    path = scene.route_path
+    if not objects or path is None:
         return None
-    path = scene.paths[0]
     line, s_line = np.asarray(path.points, dtype=float), np.asarray(path.s, dtype=float)
     ag = [o.agent for o in objects]
     corners = geometry.box_corners(np.array([a.x for a in ag]), np.array([a.y for a in ag]),

@@ -46,8 +46,8 @@ class Reference:
 def reference_of(scene: Scene) -> Reference:
     """The line a route-relative trajectory is measured along: the current lane's route path, else the lane
     centreline, else straight ahead; extended straight 20 m back and 200 m ahead."""
-    if scene.paths and len(scene.paths[0].points) >= 2:
-        base = np.asarray(scene.paths[0].points, dtype=float)
+    if scene.route_path is not None:
+        base = np.asarray(scene.route_path.points, dtype=float)
     elif scene.lane_centerline is not None and len(scene.lane_centerline) >= 2 \
             and geometry.arc_length(np.asarray(scene.lane_centerline, dtype=float))[-1] >= 1.0:
         base = np.asarray(scene.lane_centerline, dtype=float)
@@ -156,8 +156,8 @@ def curve_speed_caps(ref: Reference, progress: np.ndarray) -> np.ndarray:
 def limits_of(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
     """The lane limits (m/s) along the reference of reference_of(scene), as (arc lengths, limit from there on);
     without a route path the approach lane's limit throughout; None when the scene knows no limit."""
-    if scene.paths and len(scene.paths[0].points) >= 2:
-        path = scene.paths[0]
+    path = scene.route_path
+    if path is not None:
         return np.asarray(path.s, dtype=float), np.asarray(path.speed_limit, dtype=float)
     if np.isfinite(scene.speed_limit) and scene.speed_limit > 0:
         return np.zeros(1), np.array([float(scene.speed_limit)])

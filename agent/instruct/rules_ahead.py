@@ -49,9 +49,9 @@ class LaneFacts:
 
 def lane_facts(scene: Scene, rules: Rules) -> LaneFacts | None:
     """The ego's lane along its route (`scene.paths[0]`), or None without one."""
-    if not scene.paths or len(scene.paths[0].points) < 2:
+    path = scene.route_path
+    if path is None:
         return None
-    path = scene.paths[0]
     s_ego, lateral = _ego_on(path)
     offsets = {p.lane_offset for p in scene.paths}
     ahead = path.length - s_ego if path.dead_end else scene.route_remaining
@@ -76,9 +76,9 @@ def _front_s(scene: Scene) -> float:
 def limit_change_ahead(scene: Scene, rules: Rules) -> LimitChange | None:
     """The first point within `rules.limit_range` of the front bumper where the route path's limit differs from
     the limit the ego is under (`scene.speed_limit`); None when there is none or no path."""
-    if not scene.paths or len(scene.paths[0].points) < 2 or not math.isfinite(scene.speed_limit):
+    path = scene.route_path
+    if path is None or not math.isfinite(scene.speed_limit):
         return None
-    path = scene.paths[0]
     s, limits = np.asarray(path.s, dtype=float), np.asarray(path.speed_limit, dtype=float)
     front = _front_s(scene)
     ahead = (s > front) & (s <= front + rules.limit_range) & np.isfinite(limits)
@@ -103,10 +103,10 @@ def must_brake_for_limit(scene: Scene, rules: Rules) -> bool:
 def crossing_ahead(scene: Scene, rules: Rules) -> CrossingAhead | None:
     """The nearest pedestrian crossing on the route path whose far edge the front bumper has not passed, within
     `rules.crossing_range`, and how many pedestrians are on or at it."""
-    if not scene.paths or len(scene.paths[0].points) < 2:
+    if scene.route_path is None:
         return None
     front = _front_s(scene)
-    for crossing in scene.paths[0].crossings:
+    for crossing in scene.route_path.crossings:
         near_edge = crossing.s - 0.5 * crossing.width
         if crossing.s + 0.5 * crossing.width < front or near_edge - front > rules.crossing_range:
             continue
@@ -122,7 +122,7 @@ def crossing_ahead(scene: Scene, rules: Rules) -> CrossingAhead | None:
 def cyclists_beside(scene: Scene, objects: list[RenderedObject], rules: Rules) -> list[CyclistBeside]:
     """The shown cyclists within `rules.cyclist_range` along the route path (ahead or behind) whose centre lies
     in the ego's lane or within `rules.cyclist_margin` beside its edge, nearest first."""
-    if not scene.paths or len(scene.paths[0].points) < 2:
+    if scene.route_path is None:
         return []
     bikes = [o for o in objects if o.category == "bicycle"]
     if not bikes:
