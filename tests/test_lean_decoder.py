@@ -138,3 +138,37 @@ def test_drafts_continue_the_latest_earlier_occurrence():
     drafts.extend([7])
     assert drafts.propose(2) == [8, 9]  # the longest match, "5 6 7", wins over "6 7" or "7"
     assert NgramDrafts([1, 2, 3]).propose(4) == []  # "3" never came before
+
+
+def _slot_tokens(tok, text: str) -> list[int]:
+    return tok(text, add_special_tokens=False)["input_ids"]
+
+
+def test_pose_drafts_continue_each_fields_change_and_start_from_the_previous_plan(bundled):
+    lm, settings, _ = bundled
+    tok = lm.tokenizer
+    drafts = lean_decoder(lm, settings).poses
+    written = _slot_tokens(tok, "\n[[6.9,0.0,0.00],[7.0,0.1,-0.01")
+    draft = drafts.propose(written, len(written), [], k=12)
+    assert tok.decode(draft) == "],[7.1,0.2,-0.02],[7.2,0.3,-0.03"  # a steady change goes on
+    previous = [1.0, 0.0, 0.0, 2.0, 0.5, 0.01, 3.0, 1.0, 0.02]
+    opening = _slot_tokens(tok, "\n[[")
+    assert tok.decode(drafts.propose(opening, len(opening), previous, k=13)) == "2.0,0.5,0.01],[3.0,1.0,0.02],[4.0"
+    assert drafts.propose(opening, len(opening), [], k=9) == []  # nothing to go on
+    fast = _slot_tokens(tok, "\n[[15.0,0.0,0.00],[17.0,0.0,0.00")
+    assert tok.decode(drafts.propose(fast, len(fast), [], k=12)) == "],["  # 19.0 m is beyond a step's reach
+
+
+def test_pose_and_opening_drafts_save_passes_and_change_no_answer(bundled):
+    lm, settings, prompts = bundled
+    prefix = instruction_prefix(settings)
+    with_poses, ngrams_only = lean_decoder(lm, settings, prefix), lean_decoder(lm, settings, prefix)
+    ngrams_only.poses = None
+    previous = {id(with_poses): "", id(ngrams_only): ""}
+    for prompt in prompts:
+        answers = []
+        for decoder in (with_poses, ngrams_only):
+            answers.append(_answer(decoder.generate(prompt, previous[id(decoder)])))
+            previous[id(decoder)] = answers[-1][0]
+        assert answers[0] == answers[1]
+    assert with_poses.stats.steps < ngrams_only.stats.steps

@@ -22,15 +22,11 @@ from transformers import DynamicCache
 from agent.instruct.settings import PromptSettings
 from agent.llm.generate import Generation, encode, prefix_cache
 from agent.llm.model import LanguageModel
-from agent.llm.numeric_tokenizer import is_number
+from agent.llm.numeric_tokenizer import decimals, is_number
 from agent.types import PLAN_POSES
 
 OPEN, SEP, NEXT, CLOSE = "[[", ",", "],[", "]]"
 FORCED = (OPEN, SEP, NEXT, CLOSE, "\n")  # the tokens the grammar writes itself
-
-
-def _decimals(piece: str) -> int:
-    return len(piece.split(".", 1)[1]) if "." in piece else 0
 
 
 class PoseGrammar:
@@ -51,8 +47,8 @@ class PoseGrammar:
         reach = r.max_step / math.sqrt(2) if settings.trajectory_format == "steps" else 10 * r.max_step
         self.route = settings.trajectory_format == "route"
 
-        def ids(decimals: int, low: float, high: float) -> torch.Tensor:
-            return torch.tensor(sorted(i for piece, i in numbers if _decimals(piece) == decimals
+        def ids(places: int, low: float, high: float) -> torch.Tensor:
+            return torch.tensor(sorted(i for piece, i in numbers if decimals(piece) == places
                                        and low - 1e-9 <= float(piece) <= high + 1e-9), dtype=torch.long)
 
         d = p.trajectory_position

@@ -6,8 +6,11 @@ models) a row's numbers are the same whether it runs alone or beside other rows,
 the packed matrix has at least MIN_ROWS rows (padding tokens in a scratch slot fill it up; below that torch picks a
 matrix-vector kernel whose sums run in another order), and nothing mixes rows but the matrix products, whose
 per-row results do not depend on the other rows. (With several threads the products split the rows among the
-threads, and a row's last bits may depend on its neighbours.) The model's own weights are used: q/k/v and gate/up
-are fused into one matrix each and the model's modules are pointed at slices of it, so nothing is copied.
+threads, and a row's last bits may depend on its neighbours.) The model's own weights are used: each linear layer's
+weight (q/k/v and gate/up fused into one) is stored transposed, input by output, and the model's modules are pointed
+at views of it, so nothing is copied: torch's product with an input-by-output right-hand side takes 10-25 % less
+time than with the output-by-input layout for the 4-64 rows of a decoding pass, with the same numbers (see
+BENCHMARKS.md). Only the output head is copied, transposed.
 """
 from __future__ import annotations
 
@@ -29,12 +32,13 @@ def supports(model) -> bool:
 
 
 def _fuse(modules: list[torch.nn.Linear]) -> torch.Tensor:
-    """One weight matrix for several linear layers of the same input; the layers' weights become views of it."""
-    fused = torch.cat([m.weight.detach() for m in modules], dim=0).contiguous()
+    """One (input, output) matrix for one or several linear layers of the same input (`x @ it` gives their outputs
+    side by side); the layers' weights become views of it."""
+    fused = torch.cat([m.weight.detach() for m in modules], dim=0).t().contiguous()
     start = 0
     for m in modules:
         rows = m.weight.shape[0]
-        m.weight.data = fused[start:start + rows]
+        m.weight.data = fused[:, start:start + rows].t()
         start += rows
     return fused
 
@@ -45,9 +49,9 @@ class _Layer:
         self.norm_in = layer.input_layernorm.weight.detach()
         self.norm_post = layer.post_attention_layernorm.weight.detach()
         self.qkv = _fuse([attn.q_proj, attn.k_proj, attn.v_proj])
-        self.o = attn.o_proj.weight.detach()
+        self.o = _fuse([attn.o_proj])
         self.gate_up = _fuse([mlp.gate_proj, mlp.up_proj])
-        self.down = mlp.down_proj.weight.detach()
+        self.down = _fuse([mlp.down_proj])
 
 
 class LeanLlama:
@@ -67,7 +71,7 @@ class LeanLlama:
         self.eps = config.rms_norm_eps
         self.max_positions = config.max_position_embeddings
         self.embed = inner.embed_tokens.weight.detach()
-        self.head = model.lm_head.weight.detach()
+        self.head = model.lm_head.weight.detach().t().contiguous()  # (hidden, vocab)
         self.norm_final = inner.norm.weight.detach()
         self.layers = [_Layer(layer) for layer in inner.layers]
         self.scale = self.head_dim ** -0.5
@@ -148,9 +152,9 @@ class LeanLlama:
         gqa = self.heads != self.kv_heads
         for layer, keys, values in zip(self.layers, self.keys, self.values):
             h = self._norm(x, layer.norm_in)
-            qkv = F.linear(h, layer.qkv)
-            q = self._rotate(qkv[:, :hq].view(rows, self.heads, d), cos, sin)
-            k = self._rotate(qkv[:, hq:hq + hk].view(rows, self.kv_heads, d), cos, sin)
+            qkv = h @ layer.qkv
+            qk = self._rotate(qkv[:, :hq + hk].view(rows, self.heads + self.kv_heads, d), cos, sin)
+            q, k = qk[:, :self.heads], qk[:, self.heads:]
             keys[slots_t, :, positions_t] = k
             values[slots_t, :, positions_t] = qkv[:, hq + hk:].view(rows, self.kv_heads, d)
             attn = torch.zeros(rows, self.heads, d, dtype=x.dtype, device=x.device)
@@ -163,25 +167,26 @@ class LeanLlama:
                     attn_mask=mask, scale=self.scale, enable_gqa=gqa)
                 attn[offset:offset + m] = out[0].transpose(0, 1)
                 offset += m
-            x = x + F.linear(attn.view(rows, hq), layer.o)
+            x = x + attn.view(rows, hq) @ layer.o
             h = self._norm(x, layer.norm_post)
-            gate, up = F.linear(h, layer.gate_up).chunk(2, dim=-1)
-            x = x + F.linear(F.silu(gate) * up, layer.down)
+            gate, up = (h @ layer.gate_up).chunk(2, dim=-1)
+            x = x + (F.silu(gate) * up) @ layer.down
         return self._norm(x[:n], self.norm_final)
 
     def logits(self, hidden: torch.Tensor, head: torch.Tensor | None = None) -> torch.Tensor:
-        """Scores of `hidden` (rows of forward's output) against the output embedding, or against `head` (rows of
-        it: the scores of only those tokens, the same numbers as the full product's columns)."""
+        """Scores of `hidden` (rows of forward's output) against the output embedding, or against `head` (its
+        columns of some tokens, head_rows: the scores of only those tokens, the same numbers as the full product's
+        columns)."""
         head = self.head if head is None else head
         n = hidden.shape[0]
         if n < MIN_ROWS:
             hidden = torch.cat([hidden, hidden.new_zeros(MIN_ROWS - n, hidden.shape[1])])
-        return F.linear(hidden, head)[:n].float()
+        return (hidden @ head)[:n].float()
 
 
 def head_rows(lean: LeanLlama, ids: torch.Tensor) -> torch.Tensor:
-    """The output embedding's rows of these token ids (for LeanLlama.logits over an allowed set)."""
-    return lean.head[ids.to(lean.head.device)].contiguous()
+    """The output embedding of these token ids, transposed like LeanLlama.head (for logits over an allowed set)."""
+    return lean.head[:, ids.to(lean.head.device)].contiguous()
 
 
 def cache_bytes(lean: LeanLlama) -> int:

@@ -2,9 +2,10 @@
 
 Each prompt is a row with its own slot of the preallocated cache, which starts as a copy of the instruction
 prefix's keys and values (computed once). A step feeds every row its decided but not yet cached tokens (the prompt
-at first, then the last choice and the forced tokens after it) plus a draft (agent.llm.drafts), in one forward
-pass for all rows; then each row keeps the draft tokens the model's own greedy choice agrees with, and one more
-token of its own. The rules of the answer (agent.llm.answers) say which tokens are forced and which are chosen
+at first, then the last choice and the forced tokens after it) plus a draft (agent.llm.drafts: the previous answer's
+opening, then n-grams in the chain and poses that go on as they go in a grammar's trajectory), in one forward pass
+for all rows; then each row keeps the draft tokens the model's own greedy choice agrees with, and one more token of
+its own. The rules of the answer (agent.llm.answers) say which tokens are forced and which are chosen
 among which ids. Rows may join while others decode (the planning service adds requests as they arrive). The
 answers are those of one-token-at-a-time greedy decoding under the same rules; a row's numbers do not depend on the
 rows beside it (agent.llm.lean).
@@ -16,12 +17,12 @@ from dataclasses import dataclass, field
 
 import torch
 
-from agent.llm.answers import CHOOSE, DONE, FORCED, ChainThenPoses, FreeUntilText
-from agent.llm.drafts import NgramDrafts
+from agent.llm.answers import CHAIN, CHOOSE, DONE, FORCED, ChainThenPoses, FreeUntilText
+from agent.llm.drafts import NgramDrafts, PoseDrafts
 from agent.llm.generate import Generation, encode, eos_ids
 from agent.llm.lean import LeanLlama, head_rows
 
-DRAFT_TOKENS = 12  # draft tokens per row and step (8, 12 and 16 measured within the noise of each other; 4 slower)
+DRAFT_TOKENS = 32  # draft tokens per row and step (see BENCHMARKS.md: 12 and 24 slower)
 PREFIX_SLOT = 0
 
 
@@ -33,6 +34,8 @@ class _Row:
     pending: list[int]  # decided, not yet in the cache
     state: int | str
     drafts: NgramDrafts
+    opening: list[int]  # the previous answer's tokens: the draft of the answer's first tokens
+    previous: list[float]  # the previous answer's trajectory numbers (pose drafts)
     out: list[int] = field(default_factory=list)
     started: float = 0.0
 
@@ -61,6 +64,7 @@ class LeanDecoder:
         self.lean = LeanLlama(lm.model, slots + 1)
         self.heads = {kind: (ids.tolist(), head_rows(self.lean, ids)) for kind, ids in rules.allowed.items()}
         self.allowed = {kind: set(ids) for kind, (ids, _) in self.heads.items()}
+        self.poses = PoseDrafts(lm.tokenizer, rules) if isinstance(rules, ChainThenPoses) else None
         self.prefix_ids = encode(lm, prefix) if prefix else []
         self.rows: dict[int, _Row] = {}
         self.free = list(range(slots, 0, -1))
@@ -90,10 +94,19 @@ class LeanDecoder:
         cached = min(p, len(ids) - 1)  # at least one prompt token is fed: its scores choose the first token
         if cached:
             self.lean.copy_slot(PREFIX_SLOT, slot, cached)
-        reference = ids + (self.lm.tokenizer(draft, add_special_tokens=False)["input_ids"] if draft else [])
-        self.rows[slot] = _Row(slot, len(ids), cached, ids[cached:], self.rules.first(), NgramDrafts(reference),
-                               started=time.perf_counter())
+        previous = self.lm.tokenizer(draft, add_special_tokens=False)["input_ids"] if draft else []
+        numbers = self.poses.numbers(previous[self._marker_end(previous):]) if self.poses and previous else []
+        self.rows[slot] = _Row(slot, len(ids), cached, ids[cached:], self.rules.first(), NgramDrafts(ids + previous),
+                               previous, numbers, started=time.perf_counter())
         return slot
+
+    def _marker_end(self, tokens: list[int]) -> int:
+        """Where the trajectory begins in `tokens`: after the rules' last trajectory marker (the end if none)."""
+        marker = self.rules.marker
+        for start in range(len(tokens) - len(marker), -1, -1):
+            if tokens[start:start + len(marker)] == marker:
+                return start + len(marker)
+        return len(tokens)
 
     def drop_rows(self) -> None:
         """Forget every row in flight (after a failed step)."""
@@ -109,7 +122,15 @@ class LeanDecoder:
         after the last."""
         draft, expects, state = [], [], row.state
         tail = list(row.out)
-        for token in row.drafts.propose(self.draft_tokens) if self.draft_tokens else ():
+        if not self.draft_tokens:
+            proposed = []
+        elif not row.out:
+            proposed = row.opening[:self.draft_tokens]
+        elif self.poses and isinstance(state, int) and state != CHAIN:  # in the trajectory's slots
+            proposed = self.poses.propose(row.out, state, row.previous, self.draft_tokens)
+        else:
+            proposed = row.drafts.propose(self.draft_tokens)
+        for token in proposed:
             kind, what = self.rules.expect(state)
             if kind == DONE or (kind == FORCED and token != what):
                 break

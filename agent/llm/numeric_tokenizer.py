@@ -28,6 +28,11 @@ def is_number(piece: str) -> bool:
     return _NUMBER.fullmatch(piece) is not None
 
 
+def decimals(piece: str) -> int:
+    """Digits after the point of a number token ('0.05' -> 2, '7' -> 0)."""
+    return len(piece.split(".", 1)[1]) if "." in piece else 0
+
+
 def number_grid(limit: float, decimals: int) -> list[str]:
     """Every number from -limit to limit at `decimals` places as the renderer prints it ('-0.0' never appears,
     but is included: Python prints it for a negative zero)."""
