@@ -25,6 +25,7 @@ INSERT_TIMEOUT = 120.0  # s of sim time to wait for SUMO to insert the ego
 ROUTE_END_MARGIN = 10.0  # m before the end of the route at which the episode ends (the route is done)
 AUTO_DEPART_DELAY = 20.0  # s after the scenario's begin at which an auto-routed ego departs
 MIN_AUTO_ROUTE = 300.0  # m
+BACKGROUND_LEAD = 3.0  # s before start_time from which a replayed background is placed (before that it is absent)
 
 
 @dataclass(frozen=True)
@@ -40,8 +41,9 @@ class EpisodeConfig:
     gui: bool = False
     start_time: float | None = None  # sim time (s) of take-over; SUMO drives the ego until then (replaces warmup)
     replay: Mapping[int, list[BackgroundRecord]] | None = None  # step -> recorded vehicles and persons, placed as
-    # recorded (none from the demand); the ego follows its record until start_time, and all along when the planner
-    # does not drive (the expert replays its own log)
+    # recorded (none from the demand) from BACKGROUND_LEAD before start_time on (earlier they would only cost time:
+    # nothing is measured before the start); the ego follows its record until start_time, and all along when the
+    # planner does not drive (the expert replays its own log)
     record_background: bool = False  # keep every step's vehicles and persons in Episode.background_log (for a replay)
     expert_speed_factor: float = 1.0  # SUMO's driver of the ego aims at this fraction of the lane limit
     sumo_output: Path | None = None  # where SUMO's log and the scenario's own outputs go (default: nowhere kept)
@@ -161,7 +163,8 @@ class Episode:
         cfg = self.config
         if cfg.replay is not None:
             records = cfg.replay.get(round(sim.time / STEP_LENGTH) + 1, [])
-            sim.replay_background(records)
+            if cfg.start_time is None or sim.time >= cfg.start_time - BACKGROUND_LEAD - 1e-6:
+                sim.replay_background(records)
             if replay_ego:
                 sim.replay_ego(records)
         sim.step()

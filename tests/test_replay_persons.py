@@ -7,7 +7,10 @@ import sys
 
 import pytest
 
-from agent.sim import PersonRecord, VehicleRecord
+from agent.episode import BACKGROUND_LEAD, Episode, EpisodeConfig
+from agent.networks import resolve_network
+from agent.planners import make_planner
+from agent.sim import STEP_LENGTH, PersonRecord, VehicleRecord
 from eval.jobs.tasks import BackgroundFormatError, read_background, write_background
 from tests.conftest import REPO
 
@@ -117,3 +120,35 @@ def test_nr_pedestrians_do_not_depend_on_what_the_ego_does(runs):
     moved = [(k, rule[k], constant[k]) for k in sorted(common)
              if max(abs(a - b) for a, b in zip(rule[k], constant[k])) > 0.011]
     assert not moved, moved[:5]
+
+
+class _CountingSim:
+    """What Episode._step asks of a simulation: which steps got the background placed, how often the ego."""
+
+    def __init__(self):
+        self.time, self.background_steps, self.ego_moves = 0.0, [], 0
+
+    def replay_background(self, records):
+        self.background_steps.append(round(self.time / STEP_LENGTH) + 1)
+
+    def replay_ego(self, records):
+        self.ego_moves += 1
+
+    def step(self):
+        self.time += STEP_LENGTH
+
+
+def test_nr_places_the_background_from_shortly_before_the_start_and_the_ego_all_along():
+    """Nothing is measured before the start, so the warm-up does without the background until BACKGROUND_LEAD
+    before it (placing every vehicle every step of a 200 s warm-up was most of an nr episode's time)."""
+    start = 20.0
+    record = [VehicleRecord("car.0", "car", 1.0, 2.0, 0.5, 3.0, 4.5, ("a", "b"))]
+    config = EpisodeConfig(resolve_network("intersection"), None, start_time=start,
+                           replay={step: record for step in range(1, 400)})
+    sim = _CountingSim()
+    episode = Episode(config, make_planner("constant"))
+    for _ in range(300):
+        episode._step(sim, replay_ego=True)
+    first = round((start - BACKGROUND_LEAD) / STEP_LENGTH)
+    assert sim.background_steps == list(range(first + 1, 301))
+    assert sim.ego_moves == 300

@@ -12,7 +12,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from agent.sim import BackgroundRecord, PersonRecord, VehicleRecord
+from agent.sim import STEP_LENGTH, BackgroundRecord, PersonRecord, VehicleRecord
 from eval.scenarios.suite import SCENARIO_DURATION
 
 MINING_WARMUP = 0.1  # s: a mining log starts right after the ego enters
@@ -105,9 +105,10 @@ def write_background(path: Path, log: list[tuple[int, list[BackgroundRecord]]]) 
                                 [[*pose(r), r.edge] for r in records if isinstance(r, PersonRecord)]]) + "\n")
 
 
-def read_background(path: Path) -> dict[int, list[BackgroundRecord]]:
-    """step -> the recorded vehicles, then persons. An older file (vehicles only) is refused: a replay run drops
-    the scenario's persons, so replaying it would leave the scenario without pedestrians."""
+def read_background(path: Path, last_step: int | None = None) -> dict[int, list[BackgroundRecord]]:
+    """step -> the recorded vehicles, then persons, up to `last_step` (all steps if None). An older file (vehicles
+    only) is refused: a replay run drops the scenario's persons, so replaying it would leave the scenario without
+    pedestrians."""
     with gzip.open(path, "rt") as f:
         header = json.loads(f.readline())
         if header.get("format") != BACKGROUND_FORMAT:
@@ -117,6 +118,8 @@ def read_background(path: Path) -> dict[int, list[BackgroundRecord]]:
         vinfo, pinfo = header["vehicles"], header["persons"]
         out = {}
         for line in f:
+            if last_step is not None and int(line[1:line.index(",")]) > last_step:
+                break  # steps are written in order
             step, vehicles, persons = json.loads(line)
             out[step] = [VehicleRecord(v[0], vinfo[v[0]][0], v[1], v[2], v[3], v[4], vinfo[v[0]][1],
                                        tuple(vinfo[v[0]][2])) for v in vehicles]
@@ -179,7 +182,8 @@ def run_episode(task: dict) -> dict[str, Any]:
     from eval.scoring.scores import score_episode
     sc, mode, ref_dir = task["scenario"], task["mode"], Path(task["reference_dir"])
     ref_rows = read_rows(ref_dir / "log.jsonl")
-    replay = read_background(ref_dir / "background.jsonl.gz") if mode == "nr" else None
+    last_step = round((float(sc["start"]) + SCENARIO_DURATION) / STEP_LENGTH) + 1
+    replay = read_background(ref_dir / "background.jsonl.gz", last_step) if mode == "nr" else None
     cfg = _config(sc, ref_dir, duration=SCENARIO_DURATION, start_time=float(sc["start"]), replay=replay)
     decoder = client_for(task) if task["planner"] in LLM_PLANNERS else None
     planner = make_planner(task["planner"], task.get("model"), task.get("adapter"), decoder)
