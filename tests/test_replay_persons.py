@@ -55,6 +55,7 @@ def test_background_file_holds_persons_and_refuses_an_old_file(tmp_path):
            (2, [PersonRecord("p.0", "ped", 5.1, 6.0, -1.0, 1.2, 0.215, ":C_w1")])]
     write_background(tmp_path / "bg.jsonl.gz", log)
     assert read_background(tmp_path / "bg.jsonl.gz") == dict(log)
+    assert read_background(tmp_path / "bg.jsonl.gz", last_step=1) == dict(log[:1])  # an episode's steps only
     with gzip.open(tmp_path / "old.jsonl.gz", "wt") as f:  # format 1: vehicles only, no format key
         f.write(json.dumps({"vehicles": {"car.0": ["car", 4.5, ["a", "b"]]}}) + "\n")
         f.write(json.dumps([1, [["car.0", 1.0, 2.0, 0.5, 3.0]]]) + "\n")
