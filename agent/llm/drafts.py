@@ -50,6 +50,7 @@ class PoseDrafts:
 
     def __init__(self, tokenizer, rules):
         self.slots = rules.slots
+        self.marker = list(rules.marker)
         self.fields = sum(kind != "token" for kind, _ in self.slots) // PLAN_POSES
         pieces = {i: piece for piece, i in tokenizer.get_vocab().items()}
         self.value: dict[int, float] = {}
@@ -63,9 +64,14 @@ class PoseDrafts:
                 self.value[i] = float(pieces[i])
                 table.setdefault(round(self.value[i] * self.scale[kind]), i)
 
-    def numbers(self, tokens: Sequence[int]) -> list[float]:
-        """The values of the number tokens among `tokens` (a previous answer's trajectory)."""
-        return [self.value[t] for t in tokens if t in self.value]
+    def numbers(self, answer: Sequence[int]) -> list[float]:
+        """The trajectory numbers of an answer's tokens: the number tokens after its last trajectory marker (none
+        without a marker)."""
+        n = len(self.marker)
+        for start in range(len(answer) - n, -1, -1):
+            if list(answer[start:start + n]) == self.marker:
+                return [self.value[t] for t in answer[start + n:] if t in self.value]
+        return []
 
     def propose(self, out: Sequence[int], state: int, previous: Sequence[float], k: int) -> list[int]:
         """Up to k tokens from slot `state` on, after the answer `out` (whose last `state` tokens fill the slots

@@ -95,18 +95,10 @@ class LeanDecoder:
         if cached:
             self.lean.copy_slot(PREFIX_SLOT, slot, cached)
         previous = self.lm.tokenizer(draft, add_special_tokens=False)["input_ids"] if draft else []
-        numbers = self.poses.numbers(previous[self._marker_end(previous):]) if self.poses and previous else []
+        numbers = self.poses.numbers(previous) if self.poses else []
         self.rows[slot] = _Row(slot, len(ids), cached, ids[cached:], self.rules.first(), NgramDrafts(ids + previous),
                                previous, numbers, started=time.perf_counter())
         return slot
-
-    def _marker_end(self, tokens: list[int]) -> int:
-        """Where the trajectory begins in `tokens`: after the rules' last trajectory marker (the end if none)."""
-        marker = self.rules.marker
-        for start in range(len(tokens) - len(marker), -1, -1):
-            if tokens[start:start + len(marker)] == marker:
-                return start + len(marker)
-        return len(tokens)
 
     def drop_rows(self) -> None:
         """Forget every row in flight (after a failed step)."""
