@@ -103,10 +103,11 @@ def must_brake_for_limit(scene: Scene, rules: Rules) -> bool:
 def crossing_ahead(scene: Scene, rules: Rules) -> CrossingAhead | None:
     """The nearest pedestrian crossing on the route path whose far edge the front bumper has not passed, within
     `rules.crossing_range`, and how many pedestrians are on or at it."""
-    if scene.route_path is None:
+    path = scene.route_path
+    if path is None:
         return None
     front = _front_s(scene)
-    for crossing in scene.route_path.crossings:
+    for crossing in path.crossings:
         near_edge = crossing.s - 0.5 * crossing.width
         if crossing.s + 0.5 * crossing.width < front or near_edge - front > rules.crossing_range:
             continue
