@@ -164,11 +164,9 @@ def test_pose_and_opening_drafts_save_passes_and_change_no_answer(bundled):
     prefix = instruction_prefix(settings)
     with_poses, ngrams_only = lean_decoder(lm, settings, prefix), lean_decoder(lm, settings, prefix)
     ngrams_only.poses = None
-    previous = {id(with_poses): "", id(ngrams_only): ""}
+    previous = ""  # both decoders give the same answers, so each drafts from the same previous answer
     for prompt in prompts:
-        answers = []
-        for decoder in (with_poses, ngrams_only):
-            answers.append(_answer(decoder.generate(prompt, previous[id(decoder)])))
-            previous[id(decoder)] = answers[-1][0]
-        assert answers[0] == answers[1]
+        answer = _answer(with_poses.generate(prompt, previous))
+        assert _answer(ngrams_only.generate(prompt, previous)) == answer
+        previous = answer[0]
     assert with_poses.stats.steps < ngrams_only.stats.steps
