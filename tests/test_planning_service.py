@@ -17,8 +17,8 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
-from eval.jobs.planning_service import (REPORT_FILE, TASK_KEY, BatchingDecoder, PlanningServiceError,  # noqa: E402
-                                        ServiceProcess, client_for, load_planning_model)
+from eval.jobs.planning_service import (REPORT_FILE, TASK_KEY, PlanningServiceError, ServiceProcess,  # noqa: E402
+                                        client_for, lane_count, load_planning_model, planning_batcher)
 from eval.jobs.results import read_results  # noqa: E402
 from tests.conftest import REPO, run_cli  # noqa: E402
 
@@ -37,10 +37,11 @@ def _answer(gen):
     return gen.text, gen.generated_tokens, gen.finish
 
 
-def test_concurrent_requests_are_decoded_together_with_the_answers_of_one_at_a_time(tiny_compact_model):
+@pytest.mark.parametrize("lanes", [1, 2])
+def test_concurrent_requests_are_decoded_together_with_the_answers_of_one_at_a_time(tiny_compact_model, lanes):
     prompts = _prompts(tiny_compact_model)
     alone = [_answer(load_planning_model(str(tiny_compact_model), None).generate(p)) for p in prompts]
-    batching = BatchingDecoder(load_planning_model(str(tiny_compact_model), None, slots=len(prompts)))
+    batching = planning_batcher(str(tiny_compact_model), None, slots=len(prompts), lanes=lanes)
     results: dict[int, object] = {}
     start = threading.Barrier(len(prompts))
 
@@ -55,7 +56,17 @@ def test_concurrent_requests_are_decoded_together_with_the_answers_of_one_at_a_t
         t.join()
     assert [_answer(results[i]) for i in range(len(prompts))] == alone
     stats = batching.stats()
-    assert stats["requests"] == len(prompts) and stats["rows_per_pass"] > 1.5
+    assert stats["requests"] == len(prompts) and stats["lanes"] == lanes and stats["rows_per_pass"] > 1.0
+    assert all(s > 0 for s in batching.served), "every lane decoded some of the requests"
+    assert len(stats["decode_seconds"]) == lanes and all(s > 0 for s in stats["decode_seconds"])
+
+
+def test_a_service_has_a_lane_per_core_while_each_gets_enough_rows():
+    assert lane_count(8, cores=2) == 2
+    assert lane_count(16, cores=2) == 2
+    assert lane_count(8, cores=16) == 2
+    assert lane_count(3, cores=2) == 1
+    assert lane_count(1, cores=1) == 1
 
 
 def _ask_and_die(address: str, authkey: bytes, prompt: str) -> None:

@@ -2,8 +2,11 @@
 
 Episodes keep their own processes (libsumo: one simulation per process) and an LLM planner whose decoder is a
 client of the service (ServiceClient): the planner renders, parses and shields as before, and only the decoding moves.
-The service's BatchingDecoder adds each request to the lean decoder as it arrives, while the others decode, and
-answers it as soon as it is done; a request's answer is the same as the planner's own decoder would give.
+The service's BatchingDecoder adds each request to a lean decoder as it arrives, while the others decode, and
+answers it as soon as it is done; a request's answer is the same as the planner's own decoder would give. On the CPU
+the service runs one decoder lane per core (each lane a thread with its own copy of the model on one torch thread;
+a row's numbers do not depend on the rows beside it, so which lane decodes a request changes nothing), so the
+decoding of one batch of episodes can use every core the episodes leave idle while they wait for their plans.
 
 Locally the service is a process with a Unix socket (ServiceProcess: started by the batch, dies with it, started
 again when it died; an episode whose service died ends with an error, recorded like any failed job). With Ray it
@@ -37,6 +40,9 @@ class PlanningServiceError(RuntimeError):
     """The planning service is gone or refused a request."""
 
 
+LANE_ROWS = 4  # rows a decoder lane should have in flight to be worth its own core
+
+
 def load_planning_model(model: str | None, adapter: str | None, slots: int = 8):
     """The decoder the LLM planners of (model, adapter) use, loaded as they load it, with room for `slots` rows."""
     from agent.instruct.settings import load_prompts
@@ -49,14 +55,45 @@ def load_planning_model(model: str | None, adapter: str | None, slots: int = 8):
     return make_decoder(lm, settings, instruction_prefix(settings), slots=slots)
 
 
-class BatchingDecoder:
-    """Decodes the requests of many threads together on one decoder; `submit` is thread-safe."""
+def usable_cores() -> int:
+    """The CPU cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
-    def __init__(self, decoder):
-        self.decoder = decoder
+
+def lane_count(slots: int, cores: int) -> int:
+    """Decoder lanes for `slots` concurrent requests on `cores` CPU cores: one per core, while each lane still gets
+    LANE_ROWS rows (more lanes than that split batches that one core decodes about as fast)."""
+    return max(1, min(cores, slots // LANE_ROWS))
+
+
+def planning_batcher(model: str | None, adapter: str | None, slots: int = 8, lanes: int | None = None):
+    """The BatchingDecoder of a service for `slots` concurrent requests: `lanes` decoders (default lane_count on the
+    usable cores; one when the model runs on a GPU, whose batches need no splitting), each taking an even share of
+    the rows."""
+    first = load_planning_model(model, adapter, slots)
+    if lanes is None:
+        lm = getattr(first, "lm", None)
+        lanes = lane_count(slots, usable_cores()) if lm is None or lm.device.type == "cpu" else 1
+    if lanes == 1:
+        return BatchingDecoder([first])
+    per_lane = -(-slots // lanes)
+    others = [load_planning_model(model, adapter, per_lane) for _ in range(lanes - 1)]
+    return BatchingDecoder([first] + others, rows_per_lane=per_lane)
+
+
+class BatchingDecoder:
+    """Decodes the requests of many threads together; `submit` is thread-safe. With several decoders (lanes),
+    each decodes in its own thread the requests it takes from the one queue, at most `rows_per_lane` at a time."""
+
+    def __init__(self, decoders: list, rows_per_lane: int | None = None):
+        self.decoders = list(decoders)
+        self.rows_per_lane = rows_per_lane
         self.requests: queue.Queue = queue.Queue()
-        self.served = 0
-        threading.Thread(target=self._loop, daemon=True, name="batching-decoder").start()
+        self.served = [0] * len(self.decoders)
+        self.decode_seconds = [0.0] * len(self.decoders)
+        for lane, decoder in enumerate(self.decoders):
+            threading.Thread(target=self._loop, args=(lane, decoder), daemon=True,
+                             name=f"batching-decoder-{lane}").start()
 
     def submit(self, prompt: str, draft: str = "") -> Future:
         """A future of the Generation for this prompt."""
@@ -64,52 +101,61 @@ class BatchingDecoder:
         self.requests.put((prompt, draft, future))
         return future
 
-    def _loop(self) -> None:
+    def _loop(self, lane: int, decoder) -> None:
         owners: dict[int, Future] = {}
-        batched = hasattr(self.decoder, "step")  # the lean decoder; others answer one prompt at a time
+        batched = hasattr(decoder, "step")  # the lean decoder; others answer one prompt at a time
         while True:
-            try:
-                while True:
+            while self.rows_per_lane is None or len(owners) < self.rows_per_lane:
+                try:
                     prompt, draft, future = self.requests.get(block=not owners)
-                    if not batched:
-                        self._answer(future, lambda: self.decoder.generate(prompt, draft))
-                        continue
-                    try:
-                        owners[self.decoder.add(prompt, draft)] = future
-                    except Exception as exc:  # a prompt the decoder refuses fails alone
-                        future.set_exception(exc)
-            except queue.Empty:
-                pass
+                except queue.Empty:
+                    break
+                if not batched:
+                    self._answer(lane, future, lambda: decoder.generate(prompt, draft))
+                    continue
+                try:
+                    owners[decoder.add(prompt, draft)] = future
+                except Exception as exc:  # a prompt the decoder refuses fails alone
+                    future.set_exception(exc)
             if not owners:
                 continue
+            started = time.perf_counter()
             try:
-                finished = self.decoder.step()
+                finished = decoder.step()
             except Exception as exc:  # the rows in flight fail; the next requests start afresh
-                self.decoder.drop_rows()
+                decoder.drop_rows()
                 for future in owners.values():
                     future.set_exception(exc)
                 owners = {}
                 continue
+            finally:
+                self.decode_seconds[lane] += time.perf_counter() - started
             for row, generation in finished:
                 owners.pop(row).set_result(generation)
-                self.served += 1
+                self.served[lane] += 1
 
     def stats(self) -> dict[str, Any]:
-        """Requests answered; for the lean decoder also forward passes, rows per pass and draft tokens kept."""
-        out: dict[str, Any] = {"requests": self.served}
-        decoder_stats = getattr(self.decoder, "stats", None)
-        if decoder_stats is not None and decoder_stats.steps:
-            out.update({"forward_passes": decoder_stats.steps,
-                        "rows_per_pass": round(decoder_stats.rows / decoder_stats.steps, 2),
-                        "draft_tokens": decoder_stats.drafted, "draft_tokens_kept": decoder_stats.accepted})
+        """Requests answered, lanes and the seconds each spent decoding; for lean decoders also forward passes,
+        rows per pass and draft tokens kept."""
+        out: dict[str, Any] = {"requests": sum(self.served), "lanes": len(self.decoders),
+                               "decode_seconds": [round(s, 1) for s in self.decode_seconds]}
+        counts = [d.stats for d in self.decoders if getattr(d, "stats", None) is not None and d.stats.steps]
+        if counts:
+            steps = sum(c.steps for c in counts)
+            out.update({"forward_passes": steps, "rows_per_pass": round(sum(c.rows for c in counts) / steps, 2),
+                        "draft_tokens": sum(c.drafted for c in counts),
+                        "draft_tokens_kept": sum(c.accepted for c in counts)})
         return out
 
-    def _answer(self, future: Future, call) -> None:
+    def _answer(self, lane: int, future: Future, call) -> None:
+        started = time.perf_counter()
         try:
             future.set_result(call())
-            self.served += 1
+            self.served[lane] += 1
         except Exception as exc:
             future.set_exception(exc)
+        finally:
+            self.decode_seconds[lane] += time.perf_counter() - started
 
 
 # ---------------------------------------------------------------- the local service process
@@ -139,7 +185,7 @@ def _service_main(address: str, authkey: bytes, model: str | None, adapter: str 
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch's to handle
     try:
-        batching = BatchingDecoder(load_planning_model(model, adapter, slots))
+        batching = planning_batcher(model, adapter, slots)
         listener = Listener(address, family="AF_UNIX", authkey=authkey)
     except Exception as exc:
         ready.send(f"{type(exc).__name__}: {exc}")

@@ -22,8 +22,8 @@ class PlanningActor:
     """The planning service in a Ray actor (threaded: every episode's call waits in its own thread)."""
 
     def __init__(self, model: str | None, adapter: str | None, slots: int):
-        from eval.jobs.planning_service import BatchingDecoder, load_planning_model
-        self.batching = BatchingDecoder(load_planning_model(model, adapter, slots))
+        from eval.jobs.planning_service import planning_batcher
+        self.batching = planning_batcher(model, adapter, slots)
 
     def generate(self, prompt: str, draft: str = ""):
         return self.batching.submit(prompt, draft).result()
