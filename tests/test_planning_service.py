@@ -61,12 +61,12 @@ def test_concurrent_requests_are_decoded_together_with_the_answers_of_one_at_a_t
     assert len(stats["decode_seconds"]) == lanes and all(s > 0 for s in stats["decode_seconds"])
 
 
-def test_a_service_has_a_lane_per_core_while_each_gets_enough_rows():
+def test_a_service_has_a_lane_per_core_and_at_most_one_per_request():
     assert lane_count(8, cores=2) == 2
-    assert lane_count(16, cores=2) == 2
-    assert lane_count(8, cores=16) == 2
-    assert lane_count(3, cores=2) == 1
-    assert lane_count(1, cores=1) == 1
+    assert lane_count(2, cores=2) == 2
+    assert lane_count(8, cores=16) == 8
+    assert lane_count(1, cores=2) == 1
+    assert lane_count(4, cores=1) == 1
 
 
 def _ask_and_die(address: str, authkey: bytes, prompt: str) -> None:

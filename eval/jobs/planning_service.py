@@ -40,9 +40,6 @@ class PlanningServiceError(RuntimeError):
     """The planning service is gone or refused a request."""
 
 
-LANE_ROWS = 4  # rows a decoder lane should have in flight to be worth its own core
-
-
 def load_planning_model(model: str | None, adapter: str | None, slots: int = 8):
     """The decoder the LLM planners of (model, adapter) use, loaded as they load it, with room for `slots` rows."""
     from agent.instruct.settings import load_prompts
@@ -61,9 +58,9 @@ def usable_cores() -> int:
 
 
 def lane_count(slots: int, cores: int) -> int:
-    """Decoder lanes for `slots` concurrent requests on `cores` CPU cores: one per core, while each lane still gets
-    LANE_ROWS rows (more lanes than that split batches that one core decodes about as fast)."""
-    return max(1, min(cores, slots // LANE_ROWS))
+    """Decoder lanes for `slots` concurrent requests on `cores` CPU cores: one per core, at most one per request
+    (on two cores two lanes decode 1.5-1.7x the plans per second of one, from 2 to 8 requests; BENCHMARKS.md)."""
+    return max(1, min(cores, slots))
 
 
 def planning_batcher(model: str | None, adapter: str | None, slots: int = 8, lanes: int | None = None):
