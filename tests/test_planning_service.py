@@ -56,7 +56,8 @@ def test_concurrent_requests_are_decoded_together_with_the_answers_of_one_at_a_t
         t.join()
     assert [_answer(results[i]) for i in range(len(prompts))] == alone
     stats = batching.stats()
-    assert stats["requests"] == len(prompts) and stats["lanes"] == lanes and stats["rows_per_pass"] > 1.0
+    assert stats["requests"] == len(prompts) and stats["lanes"] == lanes
+    assert stats["rows_per_pass"] > (1.5 if lanes == 1 else 1.0)
     assert all(s > 0 for s in batching.served), "every lane decoded some of the requests"
     assert len(stats["decode_seconds"]) == lanes and all(s > 0 for s in stats["decode_seconds"])
 
@@ -67,6 +68,8 @@ def test_a_service_has_a_lane_per_core_and_at_most_one_per_request():
     assert lane_count(8, cores=16) == 8
     assert lane_count(1, cores=2) == 1
     assert lane_count(4, cores=1) == 1
+    assert lane_count(8, cores=2, threads=2) == 1  # a model that uses both cores itself
+    assert lane_count(8, cores=16, threads=4) == 4
 
 
 def _ask_and_die(address: str, authkey: bytes, prompt: str) -> None:

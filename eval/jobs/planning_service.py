@@ -57,20 +57,24 @@ def usable_cores() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
-def lane_count(slots: int, cores: int) -> int:
-    """Decoder lanes for `slots` concurrent requests on `cores` CPU cores: one per core, at most one per request
-    (on two cores two lanes decode 1.5-1.7x the plans per second of one, from 2 to 8 requests; BENCHMARKS.md)."""
-    return max(1, min(cores, slots))
+def lane_count(slots: int, cores: int, threads: int = 1) -> int:
+    """Decoder lanes for `slots` concurrent requests on `cores` CPU cores when each lane's model runs on `threads`
+    torch threads: one per core (per `threads` cores), at most one per request (on two cores two single-threaded
+    lanes decode 1.5-1.7x the plans per second of one, from 2 to 8 requests; BENCHMARKS.md)."""
+    return max(1, min(cores // max(threads, 1), slots))
 
 
 def planning_batcher(model: str | None, adapter: str | None, slots: int = 8, lanes: int | None = None):
     """The BatchingDecoder of a service for `slots` concurrent requests: `lanes` decoders (default lane_count on the
-    usable cores; one when the model runs on a GPU, whose batches need no splitting), each taking an even share of
-    the rows."""
+    usable cores and the torch threads the model was loaded to use; one when the model runs on a GPU, whose batches
+    need no splitting), each taking an even share of the rows."""
+    import torch
+
     first = load_planning_model(model, adapter, slots)
     if lanes is None:
         lm = getattr(first, "lm", None)
-        lanes = lane_count(slots, usable_cores()) if lm is None or lm.device.type == "cpu" else 1
+        on_cpu = lm is None or lm.device.type == "cpu"
+        lanes = lane_count(slots, usable_cores(), torch.get_num_threads()) if on_cpu else 1
     if lanes == 1:
         return BatchingDecoder([first])
     per_lane = -(-slots // lanes)
