@@ -33,6 +33,11 @@ def client_requests(rows: list[dict], settings, clients: int) -> list[list[tuple
     return [requests[k:k + size] for k in range(0, len(requests), size)]
 
 
+def passes_and_rows(batching) -> tuple[int, int]:
+    """Forward passes and rows decoded so far, summed over the lanes."""
+    return (sum(d.stats.steps for d in batching.decoders), sum(d.stats.rows for d in batching.decoders))
+
+
 def run(batching, shares: list[list[tuple[tuple, str]]]) -> tuple[dict, float, float]:
     """Every client's requests through `batching`; (answers by (client, index), wall s, process CPU s)."""
     answers: dict[tuple[int, int], str] = {}
@@ -67,7 +72,7 @@ def main() -> int:
 
     from agent.instruct.settings import load_prompts
     from agent.llm.model import trained_prompts
-    from eval.jobs.planning_service import planning_batcher
+    from eval.jobs.planning_service import planning_batcher, usable_cores
 
     settings = load_prompts(trained_prompts(args.model, None))
     rows = [json.loads(line) for line in (args.data / "test.jsonl").read_text().splitlines() if line.strip()]
@@ -81,13 +86,11 @@ def main() -> int:
     for repeat in range(args.repeats):
         for n in lane_counts:
             batching = batchers[n]
-            before = batching.stats()
+            before, counts_before = batching.stats(), passes_and_rows(batching)
             answers, wall, cpu = run(batching, shares)
-            after = batching.stats()
+            after, counts_after = batching.stats(), passes_and_rows(batching)
             reference = reference or answers
-            passes = after["forward_passes"] - before.get("forward_passes", 0)
-            rows_done = after["rows_per_pass"] * after["forward_passes"] - before.get(
-                "rows_per_pass", 0) * before.get("forward_passes", 0)
+            passes, rows_done = (a - b for a, b in zip(counts_after, counts_before))
             runs.append({"lanes": n, "repeat": repeat, "plans": len(answers), "wall_s": round(wall, 2),
                          "plans_per_s": round(len(answers) / wall, 2), "cpu_s": round(cpu, 2),
                          "rows_per_pass": round(rows_done / passes, 2),
@@ -96,7 +99,7 @@ def main() -> int:
                          "identical": answers == reference})
             print(json.dumps(runs[-1]), flush=True)
     summary = {"model": str(args.model), "clients": args.clients, "samples": sum(map(len, shares)),
-               "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+               "cores": usable_cores(),
                "load_before": load_start, "load_after": os.getloadavg(), "runs": runs}
     for n in lane_counts:
         rates = sorted(r["plans_per_s"] for r in runs if r["lanes"] == n)
