@@ -42,13 +42,22 @@ class PlanningServiceError(RuntimeError):
 
 def load_planning_model(model: str | None, adapter: str | None, slots: int = 8):
     """The decoder the LLM planners of (model, adapter) use, loaded as they load it, with room for `slots` rows."""
+    return _decoder(*_load_language_model(model, adapter), slots)
+
+
+def _load_language_model(model: str | None, adapter: str | None):
+    """(the language model as the LLM planners load it, its prompt settings)."""
     from agent.instruct.settings import load_prompts
     from agent.llm.model import trained_prompts
-    from agent.planners.llm import DEFAULT_MODEL, instruction_prefix, load_language_model, make_decoder
+    from agent.planners.llm import DEFAULT_MODEL, load_language_model
 
     model = Path(model) if model else DEFAULT_MODEL
-    lm = load_language_model(model, adapter)
-    settings = load_prompts(trained_prompts(model, adapter))
+    return load_language_model(model, adapter), load_prompts(trained_prompts(model, adapter))
+
+
+def _decoder(lm, settings, slots: int):
+    from agent.planners.llm import instruction_prefix, make_decoder
+
     return make_decoder(lm, settings, instruction_prefix(settings), slots=slots)
 
 
@@ -70,16 +79,14 @@ def planning_batcher(model: str | None, adapter: str | None, slots: int = 8, lan
     need no splitting), each taking an even share of the rows."""
     import torch
 
-    first = load_planning_model(model, adapter, slots)
+    lm, settings = _load_language_model(model, adapter)
     if lanes is None:
-        lm = getattr(first, "lm", None)
-        on_cpu = lm is None or lm.device.type == "cpu"
+        on_cpu = lm.device.type == "cpu"
         lanes = lane_count(slots, usable_cores(), torch.get_num_threads()) if on_cpu else 1
-    if lanes == 1:
-        return BatchingDecoder([first])
     per_lane = -(-slots // lanes)
-    others = [load_planning_model(model, adapter, per_lane) for _ in range(lanes - 1)]
-    return BatchingDecoder([first] + others, rows_per_lane=per_lane)
+    decoders = [_decoder(lm, settings, per_lane)] + [load_planning_model(model, adapter, per_lane)
+                                                      for _ in range(lanes - 1)]
+    return BatchingDecoder(decoders, rows_per_lane=per_lane if lanes > 1 else None)
 
 
 class BatchingDecoder:
