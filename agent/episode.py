@@ -19,7 +19,7 @@ from agent.networks import EgoRoute, Network
 from agent.planners.base import Planner
 from agent.scene import EgoTrack, RouteTracker, SceneBuilder, category_of
 from agent.sim import STEP_LENGTH, BackgroundRecord, RemoteSumo, Simulation, SimulationEnded, SimulationError
-from agent.types import Event, Neighbors, Plan, Pose, Scene, StepFrame
+from agent.types import Event, Neighbors, Plan, Pose, Scene, SpeedHold, StepFrame
 
 INSERT_TIMEOUT = 120.0  # s of sim time to wait for SUMO to insert the ego
 ROUTE_END_MARGIN = 10.0  # m before the end of the route at which the episode ends (the route is done)
@@ -52,6 +52,8 @@ class EpisodeConfig:
     # becomes the ego's; `route` is then unused)
     ego_depart: float | None = None  # when that vehicle departs, if known (the wait for it counts from there)
     remote: RemoteSumo | None = None  # drive inside a SUMO another program runs (TraCI) instead of starting one
+    expert_holds: tuple[SpeedHold, ...] = ()  # when the planner does not drive and nothing is replayed: slow-downs
+    # of SUMO's driver (the dataset's recoveries from low speed)
 
 
 @dataclass
@@ -229,11 +231,18 @@ class Episode:
         expected_route = tuple(route.edges)
         events, latencies = self._events, self.latencies
         status, reason = "completed", f"drove {cfg.duration:.0f} s"
-        next_plan_time = sim.time
+        next_plan_time = takeover_time = sim.time
+        holds = cfg.expert_holds if not drives and cfg.replay is None else ()
+        held = None
         steps = 0
         for _ in range(int(round(cfg.duration / dt))):
             now = sim.time
             prev = track.last
+            if holds:
+                wanted = next((h.speed for h in holds if h.start <= now - takeover_time + 1e-6 < h.end), None)
+                if wanted != held:
+                    sim.hold_ego_speed(wanted)
+                    held = wanted
             if (drives or self.observers) and now >= next_plan_time - 1e-6:
                 scene = builder.build(now, reading, track, sim.read_neighbors(), tracker, sim.next_signal_timed(),
                                       sim.all_signal_states())

@@ -268,6 +268,11 @@ class Simulation(BackgroundReplay):
         index = max(int(self._sim.vehicle.getRouteIndex(self.ego_id)), 0)
         return tuple(self._sim.vehicle.getRoute(self.ego_id))[index:]
 
+    def hold_ego_speed(self, speed: float | None) -> None:
+        """Have SUMO's driver of the ego go no faster than `speed` (m/s; it still brakes for leaders and signals and
+        within its deceleration), or with None drive as it likes again."""
+        self._sim.vehicle.setSpeed(self.ego_id, -1.0 if speed is None else speed)
+
     def take_over(self) -> None:
         """Hand the ego from SUMO's driver to the planner: no SUMO speed or lane-change logic, true speeds shown."""
         v = self._sim.vehicle

@@ -211,3 +211,17 @@ class StepFrame:
     stop_lines: tuple[StopLineCrossingCandidate, ...]
     sumo_collisions: tuple[tuple[str, str], ...]  # (collider, victim) pairs SUMO reported this step
     signal_ahead: StopLineCrossingCandidate | None = None  # the next signal on the route at any distance (for logs)
+
+
+@dataclass(frozen=True)
+class SpeedHold:
+    """SUMO's driver of the ego held to at most `speed` (m/s) from `start` to `start + duration` (s after the
+    take-over instant), then let go."""
+
+    start: float
+    duration: float
+    speed: float
+
+    @property
+    def end(self) -> float:
+        return self.start + self.duration

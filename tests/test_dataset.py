@@ -9,9 +9,11 @@ import numpy as np
 from agent.instruct.parse import parse_output
 from agent.instruct.settings import REPO_ROOT, load_prompts
 from agent.planners.rule import RulePlanner
-from agent.types import Pose, TrafficLight
-from eval.dataset.builder import (SCENARIO_TAGS, DatasetJob, RuleLabeller, SampleOptions, dedupe_key,
-                                  episode_samples, expert_futures, labelled_samples, merge, shard_path, split_of)
+from agent.types import Pose, SpeedHold, TrafficLight
+from eval.dataset.builder import (RECOVERY_WINDOW, SCENARIO_TAGS, DatasetJob, RuleLabeller, SampleOptions,
+                                  after_release, dedupe_key, recovery_hold, route_for,
+                                  episode_samples, expert_futures, labelled_samples, merge, shard_path,
+                                  split_of)
 from tests.conftest import run_cli
 from tests.synthetic_scenes import scene, vehicle
 
@@ -196,8 +198,63 @@ def test_driver_reads_its_own_prompts_while_samples_take_another_format(tmp_path
 
 def test_driver_bad_input_is_one_line_exit_2(tmp_path, tiny_compact_model):
     cases = [(("--driver", str(tmp_path)), "no model.safetensors there"),
-             (("--driver", str(tiny_compact_model), "--previous-plan"), "does not combine with --driver")]
+             (("--driver", str(tiny_compact_model), "--previous-plan"), "does not combine with --driver"),
+             (("--driver", str(tiny_compact_model), "--recoveries"), "does not combine with --driver")]
     for extra, message in cases:
         result = run_cli("dataset", "--out", str(tmp_path / "o"), *extra)
         assert result.returncode == 2, (extra, result.stderr)
         assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+def test_recovery_holds_are_seeded_and_long_enough_to_creep_before_the_release():
+    holds = [recovery_hold(seed) for seed in range(200)]
+    assert recovery_hold(7) == recovery_hold(7) and len(set(holds)) > 150
+    assert all(h.start == 0.0 and 5.5 <= h.duration <= 8.0 and 0.0 <= h.speed <= 2.5 for h in holds)
+    assert 0.15 < sum(h.speed == 0.0 for h in holds) / len(holds) < 0.45  # stops and creeps both
+
+
+def test_after_release_keeps_only_the_window_after_the_release():
+    records = [{"meta": {"time": 100.0 + 0.5 * k}} for k in range(60)]
+    kept = after_release(records, 100.0, SpeedHold(0.0, 6.0, 1.0))
+    assert [r["meta"]["released"] for r in kept] == [0.5 * k for k in range(int(RECOVERY_WINDOW / 0.5))]
+    assert kept[0]["meta"]["time"] == 106.0
+
+
+def _expert_speeds(seed: int, holds: tuple) -> dict[float, float]:
+    """Ego speed at each planning instant (s after the take-over) of SUMO's driver on the intersection."""
+    from agent.episode import Episode, EpisodeConfig, SceneRecorder
+    from agent.networks import bundled_networks
+    from agent.planners.simple import ExpertPlanner
+
+    net = bundled_networks()["intersection"]
+    recorder = SceneRecorder()
+    config = EpisodeConfig(network=net, route=route_for(net, seed), seed=seed, duration=10.0, expert_holds=holds)
+    assert Episode(config, ExpertPlanner(), (recorder,)).run().status == "completed"
+    start = recorder.scenes[0].time
+    return {round(s.time - start, 1): s.ego.speed for s in recorder.scenes}
+
+
+def test_a_held_expert_creeps_until_the_release_and_then_drives_on():
+    held = _expert_speeds(202, (SpeedHold(0.0, 6.0, 1.0),))
+    free = _expert_speeds(202, ())
+    creeping = [t for t in held if 4.0 <= t < 6.0]
+    assert creeping and all(held[t] <= 1.05 for t in creeping)
+    assert all(free[t] > 3.0 for t in creeping)  # the same seed without the hold does not creep
+    assert held[9.5] > 3.0 and held[9.5] > held[6.5] + 2.0
+
+
+def test_recovery_samples_move_off_from_the_held_speed(tmp_path):
+    out = tmp_path / "data"
+    compact = REPO_ROOT / "prompts" / "compact.yaml"
+    result = run_cli("dataset", "--recoveries", "--nets", "intersection", "--seeds", "202", "--duration", "24",
+                     "--prompts", str(compact), "--workers", "1", "--quiet", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    rows = [json.loads(line) for line in (out / "train.jsonl").read_text().splitlines()]
+    assert len(rows) >= 12 and all(0.0 <= r["meta"]["released"] < RECOVERY_WINDOW for r in rows)
+    first = min(rows, key=lambda r: r["meta"]["released"])
+    assert first["meta"]["released"] == 0.0
+    speed = float(first["input"].split("speed ", 1)[1].split(",", 1)[0])
+    assert speed <= recovery_hold(202).speed + 0.2
+    poses = parse_output(first["output"], load_prompts(compact)).poses
+    steps = np.linalg.norm(np.diff(np.vstack([[0.0, 0.0], poses[:, :2]]), axis=0), axis=1)
+    assert steps[3] > steps[0] + 0.5 and first["meta"]["final_action"].startswith("accelerate")

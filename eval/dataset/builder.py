@@ -5,6 +5,12 @@ One episode per (network, seed); the seed picks the network's route round-robin.
 keeps the Scene of every 0.5 s planning instant, and a frame becomes a sample when the 16 later instants of the same
 episode (its 8 s future) exist.
 
+Recoveries (`recoveries`): SUMO's driver is held to a crawl or a stop for a few seconds from the take-over on
+(`recovery_hold`: the speed and length from the seed), then let go; only the frames of the RECOVERY_WINDOW after the
+release are written, each with its own undisturbed 8 s future. They show what the expert alone rarely does: moving
+off from a standstill or a creep with the road ahead free (SUMO's driver never waits at a green light), while a red
+light or a queue ahead still holds it.
+
 On-policy data (DAgger): with a `driver` model, the model drives the ego alone (no shield) and every planning instant
 is a sample labelled with the rule planner's plan for that scene, so the data show the states the model's own
 mistakes lead to and how to get out of them. The driver reads its own prompts; the samples are written in the job's.
@@ -23,6 +29,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import random
 import re
 import shutil
 import time
@@ -38,7 +45,7 @@ from agent.instruct.objects import VRU, select_objects
 from agent.instruct.render import ALL_STEPS, render_input, render_output
 from agent.instruct.settings import FINAL_ACTIONS, PromptSettings, load_prompts
 from agent.networks import Network
-from agent.types import PLAN_POSES, PLAN_STEP, Plan, Scene
+from agent.types import PLAN_POSES, PLAN_STEP, Plan, Scene, SpeedHold
 
 SPLITS = ("train", "validation", "test")
 EPISODE_TIMEOUT = 3600.0  # s before a dataset episode's worker is killed
@@ -46,6 +53,7 @@ TASKS_PER_WORKER = 50
 SHARD_DIR = "episodes"
 MANIFEST = "manifest.json"
 _NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
+RECOVERY_WINDOW = 8.0  # s after a hold's release whose frames a recovery episode writes
 SCENARIO_TAGS = ("stopped", "waiting_at_red", "signal_green", "signal_yellow", "signal_red", "curve_ahead",
                  "lane_change", "speeding", "collision_caution", "collision_critical", "vru_near", "vru_ahead",
                  "lead_vehicle", "cruise")
@@ -78,14 +86,17 @@ class DatasetJob:
     workers: int = 2
     driver: Path | None = None  # a model directory: it drives, the rule planner labels (on-policy data)
     keep_tags: tuple[str, ...] = ()  # mining: only frames with one of these tags are written (empty: every frame)
+    recoveries: bool = False  # expert episodes held slow, then let go; only the frames after the release
 
     def fingerprint(self) -> str:
         """What makes shards reusable: the prompts file's text, the options, the episode lengths, the tag names, the
-        driver (a changed definition under an existing tag name is not noticed)."""
+        driver, the recoveries (a changed definition under an existing tag name is not noticed)."""
         spec = {"prompts": self.prompts.read_text(encoding="utf-8"), "options": asdict(self.options),
                 "duration": self.duration, "warmup": self.warmup, "tags": SCENARIO_TAGS}
         if self.driver is not None:
             spec["driver"] = hashlib.sha256((self.driver / "model.safetensors").read_bytes()).hexdigest()
+        if self.recoveries:
+            spec["recoveries"] = {"window": RECOVERY_WINDOW, "hold": asdict(recovery_hold(0))}
         return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -206,6 +217,24 @@ def episode_samples(scenes: list[Scene], settings: PromptSettings, options: Samp
     return records
 
 
+def recovery_hold(seed: int) -> SpeedHold:
+    """The slow-down of a recovery episode: from the take-over on, long enough to brake from a city speed and
+    creep for 2 s (the prompt's history) before the release; a stop in 3 of 10 seeds, else 0.2-2.5 m/s."""
+    rng = random.Random(seed)
+    speed = 0.0 if rng.random() < 0.3 else round(rng.uniform(0.2, 2.5), 2)
+    return SpeedHold(start=0.0, duration=round(rng.uniform(5.5, 8.0), 1), speed=speed)
+
+
+def after_release(records: list[dict], start: float, hold: SpeedHold) -> list[dict]:
+    """The records of the RECOVERY_WINDOW after the hold's release (`start`: the take-over's sim time), each with
+    its seconds since the release in its meta."""
+    release = start + hold.end
+    kept = [r for r in records if release - 1e-6 <= r["meta"]["time"] < release + RECOVERY_WINDOW - 1e-6]
+    for r in kept:
+        r["meta"]["released"] = round(r["meta"]["time"] - release, 2)
+    return kept
+
+
 def _origin(scene: Scene) -> tuple[float, float, float]:
     return scene.ego_world.x, scene.ego_world.y, scene.ego_world.yaw
 
@@ -231,13 +260,17 @@ def run_episode(task: tuple[DatasetJob, Network, int], decoder=None) -> dict:
     cpu_start = time.process_time()
     settings = load_prompts(job.prompts)
     route = route_for(network, seed)
+    hold = recovery_hold(seed) if job.recoveries else None
     config = EpisodeConfig(network=network, route=route, seed=seed, duration=job.duration, warmup=job.warmup,
-                           expert_speed_factor=settings.rules.speed_limit_fraction)
+                           expert_speed_factor=settings.rules.speed_limit_fraction,
+                           expert_holds=(hold,) if hold else ())
     meta = {"network": network.name, "route": route.name, "seed": seed, "split": split_of(seed)}
     if job.driver is None:
         collector = SceneCollector()
         result = Episode(config, ExpertPlanner(), (collector,)).run()
         records = episode_samples(collector.scenes, settings, job.options, meta)
+        if hold and collector.scenes:
+            records = after_release(records, collector.scenes[0].time, hold)
     else:
         from agent.planners.llm import LLMPlanner
 

@@ -50,6 +50,9 @@ def add_parser(sub) -> None:
     p.add_argument("--keep-tags", type=_tags, default=(), metavar="TAG,...",
                    help="mining: write only the frames tagged with one of these (e.g. vru_ahead); every frame "
                         "stays in the episode shards")
+    p.add_argument("--recoveries", action="store_true",
+                   help="SUMO's driver is held to a crawl or a stop for a few seconds, then let go: only the 8 s "
+                        "after the release are written (moving off from low speed, which the expert rarely shows)")
     p.add_argument("--no-chain", action="store_true", help="ablation: the response is the trajectory only")
     p.add_argument("--steps", type=_steps, default=(1, 2, 3, 4), help="ablation: chain steps kept, e.g. 1,4")
     p.add_argument("--previous-plan", action="store_true", help="ablation: the previous plan is part of the input")
@@ -111,11 +114,13 @@ def main(args) -> int:
             raise ConfigError(f"--driver '{args.driver}': no model.safetensors there")
         if args.previous_plan:
             raise ConfigError("--previous-plan needs the expert's own plans: it does not combine with --driver")
+        if args.recoveries:
+            raise ConfigError("--recoveries holds SUMO's driver back: it does not combine with --driver")
     options = SampleOptions(chain=not args.no_chain, steps=args.steps, previous_plan=args.previous_plan,
                             category_correction=not args.no_category_correction)
     job = DatasetJob(networks=networks, seeds=seeds, out=args.out, prompts=prompts, options=options,
                      duration=args.duration, workers=args.workers, driver=args.driver,
-                     keep_tags=args.keep_tags)
+                     keep_tags=args.keep_tags, recoveries=args.recoveries)
     if args.quiet:
         summary = build(job)
     else:
