@@ -209,7 +209,7 @@ def test_driver_bad_input_is_one_line_exit_2(tmp_path, tiny_compact_model):
 def test_recovery_holds_are_seeded_and_long_enough_to_creep_before_the_release():
     holds = [recovery_hold(seed) for seed in range(200)]
     assert recovery_hold(7) == recovery_hold(7) and len(set(holds)) > 150
-    assert all(0.0 <= h.start <= 16.0 and 5.5 <= h.duration <= 8.0 and 0.0 <= h.speed <= 2.5 for h in holds)
+    assert all(h.start == 0.0 and 5.5 <= h.duration <= 8.0 and 0.0 <= h.speed <= 2.5 for h in holds)
     assert 0.15 < sum(h.speed == 0.0 for h in holds) / len(holds) < 0.45  # stops and creeps both
 
 
@@ -246,7 +246,7 @@ def test_a_held_expert_creeps_until_the_release_and_then_drives_on():
 def test_recovery_samples_move_off_from_the_held_speed(tmp_path):
     out = tmp_path / "data"
     compact = REPO_ROOT / "prompts" / "compact.yaml"
-    result = run_cli("dataset", "--recoveries", "--nets", "intersection", "--seeds", "202", "--duration", "40",
+    result = run_cli("dataset", "--recoveries", "--nets", "intersection", "--seeds", "202", "--duration", "24",
                      "--prompts", str(compact), "--workers", "1", "--quiet", "--out", str(out))
     assert result.returncode == 0, result.stderr
     rows = [json.loads(line) for line in (out / "train.jsonl").read_text().splitlines()]

@@ -5,8 +5,8 @@ One episode per (network, seed); the seed picks the network's route round-robin.
 keeps the Scene of every 0.5 s planning instant, and a frame becomes a sample when the 16 later instants of the same
 episode (its 8 s future) exist.
 
-Recoveries (`recoveries`): SUMO's driver is held to a crawl or a stop for a few seconds (`recovery_hold`: when,
-how slow and how long from the seed), then let go; only the frames of the RECOVERY_WINDOW after the
+Recoveries (`recoveries`): SUMO's driver is held to a crawl or a stop for a few seconds from the take-over on
+(`recovery_hold`: the speed and length from the seed), then let go; only the frames of the RECOVERY_WINDOW after the
 release are written, each with its own undisturbed 8 s future. They show what the expert alone rarely does: moving
 off from a standstill or a creep with the road ahead free (SUMO's driver never waits at a green light), while a red
 light or a queue ahead still holds it.
@@ -218,13 +218,11 @@ def episode_samples(scenes: list[Scene], settings: PromptSettings, options: Samp
 
 
 def recovery_hold(seed: int) -> SpeedHold:
-    """The slow-down of a recovery episode: from 0-16 s after the take-over (so it ends anywhere on the route: in
-    free flow, behind a queue, before a signal), long enough to brake from a city speed and creep for 2 s (the
-    prompt's history) before the release; a stop in 3 of 10 seeds, else 0.2-2.5 m/s."""
+    """The slow-down of a recovery episode: from the take-over on, long enough to brake from a city speed and
+    creep for 2 s (the prompt's history) before the release; a stop in 3 of 10 seeds, else 0.2-2.5 m/s."""
     rng = random.Random(seed)
     speed = 0.0 if rng.random() < 0.3 else round(rng.uniform(0.2, 2.5), 2)
-    start, duration = (PLAN_STEP * round(t / PLAN_STEP) for t in (rng.uniform(0.0, 16.0), rng.uniform(5.5, 8.0)))
-    return SpeedHold(start=start, duration=duration, speed=speed)  # on the planning instants: the release is one
+    return SpeedHold(start=0.0, duration=round(rng.uniform(5.5, 8.0), 1), speed=speed)
 
 
 def after_release(records: list[dict], start: float, hold: SpeedHold) -> list[dict]:
