@@ -11,9 +11,8 @@ from agent.instruct.settings import REPO_ROOT, load_prompts
 from agent.planners.rule import RulePlanner
 from agent.types import Pose, SpeedHold, TrafficLight
 from eval.dataset.builder import (RECOVERY_WINDOW, SCENARIO_TAGS, DatasetJob, RuleLabeller, SampleOptions,
-                                  after_release, dedupe_key, recovery_hold, route_for,
-                                  episode_samples, expert_futures, labelled_samples, merge, shard_path,
-                                  split_of)
+                                  after_release, dedupe_key, episode_samples, expert_futures, labelled_samples,
+                                  merge, recovery_hold, route_for, shard_path, split_of)
 from tests.conftest import run_cli
 from tests.synthetic_scenes import scene, vehicle
 

@@ -162,7 +162,8 @@ def test_batched_episodes_score_as_unbatched_ones_and_a_killed_batch_resumes(unb
     served = report["processes"][0]
     assert report["starts"] == 1 and served["requests"] >= 30
     # decoded together: several rows in a pass, or several lanes at work (each may hold one row at a time)
-    assert served["rows_per_pass"] > 1.0 or min(served["decode_seconds"]) > 0
+    lanes = served["decode_seconds"]
+    assert served["rows_per_pass"] > 1.0 or (len(lanes) > 1 and min(lanes) > 0)
 
 
 def test_ray_backend_plans_through_a_planning_actor_with_the_same_scores(unbatched, tmp_path):
