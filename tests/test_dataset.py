@@ -143,6 +143,20 @@ def test_dataset_bad_input_is_one_line_exit_2(tmp_path):
         assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
 
 
+def test_dataset_refuses_the_held_out_suites_seeds(tmp_path):
+    from eval.scenarios.suite import held_out_seeds
+
+    held = held_out_seeds()
+    net, seeds = sorted(held.items())[0]
+    seed = min(seeds)
+    result = run_cli("dataset", "--nets", net, "--seeds", f"0,{seed}", "--out", str(tmp_path / "o"))
+    assert result.returncode == 2, result.stderr
+    assert f"seed {seed} on network '{net}' is held out" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and not (tmp_path / "o" / "episodes").exists()
+    default = set(range(200))  # the dataset command's default seeds
+    assert not any(default & s for s in held.values()), held
+
+
 def test_on_policy_samples_carry_the_rule_planners_plan():
     scenes = drive(n=6)
     labeller = RuleLabeller(S)

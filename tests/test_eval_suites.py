@@ -113,8 +113,8 @@ def test_of_types_keeps_only_those_types_and_names_an_unknown_one():
         of_types(suite, ["high_magnitude_speed", "flying"])
 
 
-def test_the_bundled_hard_suite_has_the_random_suites_types_and_sizes():
-    hard, rand = load_suite("sumo14-hard"), load_suite("sumo14-random")
+def test_the_bundled_hard_suite_has_the_types_and_sizes_of_the_random_suite_of_its_mining():
+    hard, rand = load_suite("sumo14-hard"), load_suite("sumo14-random-v1")  # both from seeds 0-9
     assert hard.types() == rand.types() and len(hard.types()) == 14
     count = lambda suite, t: sum(s.type == t for s in suite.scenarios)  # noqa: E731
     assert all(count(hard, t) == count(rand, t) for t in rand.types())
@@ -128,3 +128,19 @@ def test_hardest_takes_the_lowest_scores_and_leaves_out_failed_runs():
                for sc, cls in zip(pool.scenarios, (0.9, 0.5, 0.7, 0.0))]
     records[3] = {"kind": "episode", "scenario_id": pool.scenarios[3].id, "status": "crash", "scores": None}
     assert hardest(pool, records, 2) == [pool.scenarios[1], pool.scenarios[2]]
+
+
+def test_suite_builder_writes_smoke_only_from_seed_zero(tmp_path, monkeypatch):
+    from eval.scenarios import suite_builder
+
+    def fake_mine(out, targets, seeds, workers, timeout, progress=None):
+        return [(Scenario("", "highway", "mainline", seed, 100.0 + 10 * k), ["high_magnitude_speed"])
+                for seed in seeds for k in range(3)]
+
+    monkeypatch.setattr(suite_builder, "mine", fake_mine)
+    built = suite_builder.build_suites(tmp_path, [1000, 1001], 1, 60.0, with_hard=False, suites_dir=tmp_path)
+    assert set(built) == {"sumo14-random"} and not (tmp_path / "smoke.yaml").exists()
+    random_suite = load_suite(tmp_path / "sumo14-random.yaml")
+    assert {s.seed for s in random_suite.scenarios} <= {1000, 1001} and "seeds 1000-1001" in random_suite.description
+    built = suite_builder.build_suites(tmp_path, [0, 1], 1, 60.0, with_hard=False, suites_dir=tmp_path)
+    assert {s.seed for s in load_suite(tmp_path / "smoke.yaml").scenarios} == {0}

@@ -14,7 +14,7 @@ from agent.sim import STEP_LENGTH, PersonRecord, VehicleRecord
 from eval.jobs.tasks import BackgroundFormatError, read_background, write_background
 from tests.conftest import REPO
 
-# intersection/north_right seed 1 (a scenario of the sumo14-random suite): pedestrians cross in front of the ego
+# intersection/north_right seed 1 (in the first sumo14-random, seeds 0-9): pedestrians cross in front of the ego
 SCENARIO = {"network": "intersection", "route": "north_right", "seed": 1, "start": 201.3}
 LOG_FROM, UNTIL = SCENARIO["start"] - 3.0, 234
 

@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from agent import geometry
+from agent.config_files import ConfigError
 from agent.instruct.chain import Chain, label_chain
 from agent.instruct.objects import VRU, select_objects
 from agent.instruct.render import ALL_STEPS, render_input, render_output
@@ -431,8 +432,23 @@ def summarize(job: DatasetJob, kept: dict[str, list[dict]], stats: dict, wall: f
     }
 
 
+def check_held_out(job: DatasetJob) -> None:
+    """A ConfigError when the job would drive a bundled network with a seed of the held-out evaluation suite."""
+    from agent.networks import bundled_networks
+    from eval.scenarios.suite import HELD_OUT_SUITE, held_out_seeds
+
+    bundled, held = bundled_networks(), held_out_seeds()
+    for net in job.networks:
+        if net.name in bundled:
+            clash = sorted(held.get(net.name, set()) & set(job.seeds))
+            if clash:
+                raise ConfigError(f"seed {clash[0]} on network '{net.name}' is held out for the {HELD_OUT_SUITE} "
+                                  f"suite (its seeds: {', '.join(map(str, sorted(held[net.name])))}); choose others")
+
+
 def build(job: DatasetJob, progress=None) -> dict:
     """Drive what is missing, merge, write the splits and summary.json; returns the summary."""
+    check_held_out(job)
     start = time.perf_counter()
     todo = prepare_out(job)
     drive_episodes(job, todo, progress)

@@ -14,6 +14,7 @@ from agent.config_files import ConfigError, load_yaml
 SUITES_DIR = Path(__file__).resolve().parent / "suites"
 SCENARIO_DURATION = 15.0  # s of planner control, as in nuPlan
 SCENARIO_FIELDS = ("type", "network", "route", "seed", "start")
+HELD_OUT_SUITE = "sumo14-random"  # its seeds of the bundled networks are evaluation's only: no dataset drives them
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,16 @@ class Suite:
 
     def types(self) -> list[str]:
         return sorted({s.type for s in self.scenarios})
+
+
+def held_out_seeds() -> dict[str, set[int]]:
+    """Per network, the seeds of HELD_OUT_SUITE's scenarios (empty if the suite file is missing)."""
+    path = SUITES_DIR / f"{HELD_OUT_SUITE}.yaml"
+    seeds: dict[str, set[int]] = {}
+    if path.is_file():
+        for sc in load_suite(path).scenarios:
+            seeds.setdefault(sc.network, set()).add(sc.seed)
+    return seeds
 
 
 def first_per_type(suite: Suite, n: int) -> Suite:

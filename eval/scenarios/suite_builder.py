@@ -103,15 +103,15 @@ def hardest(pool: Suite, records: list[dict], per_type: int) -> list[Scenario]:
 
 def build_suites(work: Path, seeds: list[int], workers: int, timeout: float, with_hard: bool = True,
                  suites_dir: Path = SUITES_DIR, progress: Callable | None = None) -> dict[str, Suite]:
-    """Mine, then write sumo14-random.yaml, smoke.yaml and (with_hard) sumo14-hard.yaml into suites_dir."""
+    """Mine, then write sumo14-random.yaml, smoke.yaml (when seed 0 is mined) and (with_hard) sumo14-hard.yaml
+    into suites_dir."""
     candidates = mine(work / "mining", bundled_targets(), seeds, workers, timeout, progress)
     contiguous = seeds == list(range(seeds[0], seeds[-1] + 1))
     seeds_text = f"{seeds[0]}-{seeds[-1]}" if contiguous else ",".join(map(str, seeds))
     random_about = f"{PER_TYPE} random scenarios per type, mined from expert runs of every bundled route, seeds {seeds_text}"
-    suites = {
-        "sumo14-random": Suite("sumo14-random", random_about, tuple(sample(candidates, PER_TYPE))),
-        "smoke": Suite("smoke", "The earliest scenarios of three networks, for CI", tuple(smoke(candidates))),
-    }
+    suites = {"sumo14-random": Suite("sumo14-random", random_about, tuple(sample(candidates, PER_TYPE)))}
+    if 0 in seeds:  # smoke is made of seed-0 scenarios: without them it stays as it is
+        suites["smoke"] = Suite("smoke", "The earliest scenarios of three networks, for CI", tuple(smoke(candidates)))
     if with_hard:
         pool = Suite("sumo14-hard-pool", "", tuple(sample(candidates, HARD_POOL * PER_TYPE, seed=SAMPLE_SEED + 1)))
         records = run_batch(Batch(pool, ("rule",), ("r",), work / "hard-pool", workers=workers, timeout=timeout),

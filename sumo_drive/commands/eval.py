@@ -41,7 +41,9 @@ def add_parser(sub) -> None:
     p.add_argument("--build-suites", action="store_true",
                    help="regenerate eval/scenarios/suites/ (mining runs, rule-planner runs for sumo14-hard) "
                         "under --out")
-    p.add_argument("--seeds", default="0-9", help="seeds mined by --build-suites (default 0-9)")
+    p.add_argument("--seeds", default="1000-1009",
+                   help="seeds mined by --build-suites (default 1000-1009: sumo14-random's, which no dataset may "
+                        "drive; smoke is rebuilt only when seed 0 is mined)")
     p.add_argument("--no-hard", action="store_true", help="with --build-suites: leave sumo14-hard.yaml as it is")
     p.add_argument("--build-unseen", action="store_true",
                    help="regenerate eval/scenarios/suites/unseen.yaml (held-out generated networks and the real "
