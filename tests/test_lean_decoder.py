@@ -170,3 +170,31 @@ def test_pose_and_opening_drafts_save_passes_and_change_no_answer(bundled):
         assert _answer(ngrams_only.generate(prompt, previous)) == answer
         previous = answer[0]
     assert with_poses.stats.steps < ngrams_only.stats.steps
+
+
+def test_pose_drafts_follow_the_previous_plan_while_the_answer_keeps_to_it(bundled):
+    lm, settings, _ = bundled
+    drafts = lean_decoder(lm, settings).poses
+
+    def tokens(values: list[float]) -> list[int]:
+        out, it = [], iter(values)
+        for kind, token in drafts.slots:
+            if kind == "token":
+                out.append(token)
+                continue
+            value = next(it, None)
+            if value is None:
+                return out
+            out.append(drafts.token[kind][round(value * drafts.scale[kind])])
+        return out
+
+    def poses(forwards: list[float]) -> list[float]:
+        return [x for f in forwards for x in (f, 0.0, 0.0)]
+
+    previous = poses([1.0] * 4 + [2.0] * 12)  # steps of 1 m, then 2 m from the 5th on
+    for answer, wanted in (([1.0, 1.0, 1.0], 2.0),  # kept to the previous plan 0.5 s on: its jump comes next
+                           ([1.0, 1.0, 0.9], 0.8)):  # left it: the steady change goes on
+        out = tokens(poses(answer))  # three poses: the draft starts at the fourth
+        draft = drafts.propose(out, len(out), previous, 8)
+        values = [drafts.value[t] for t in draft if t in drafts.value]
+        assert values[0] == wanted, (answer, values)

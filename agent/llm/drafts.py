@@ -3,9 +3,10 @@
 NgramDrafts (the chain): the reference is the prompt and the previous answer of the same episode (a plan 0.5 s later
 mostly repeats the last one), followed by the answer so far. The draft is what followed the latest earlier
 occurrence of the answer's last MAX_NGRAM tokens (then fewer) in that sequence.
-PoseDrafts (the trajectory of a grammar with one token per number): each number of the next poses continues its
-field's change from the two poses before (a steady change of speed or heading), the first two poses the previous
-answer's poses one step later (the plan 0.5 s on), with the grammar's brackets and commas between them.
+PoseDrafts (the trajectory of a grammar with one token per number): each number is the previous answer's number one
+pose later (the plan 0.5 s on) for the first two poses and while the answer has kept to that plan in the number's
+field, else it continues its field's change from the two poses before (a steady change of speed or heading); the
+grammar's brackets and commas go between them.
 A draft never changes the answer: the decoder keeps only the tokens the model itself would choose.
 """
 from __future__ import annotations
@@ -91,8 +92,8 @@ class PoseDrafts:
 
     def _next(self, values: list[float], previous: Sequence[float]) -> float | None:
         n, f = len(values), self.fields
+        if n + f < len(previous) and (n < 2 * f or values[n - f] == previous[n]):
+            return previous[n + f]  # the answer keeps to the previous plan, 0.5 s on
         if n >= 2 * f:
             return 2 * values[n - f] - values[n - 2 * f]
-        if n + f < len(previous):
-            return previous[n + f]
         return values[n - f] if n >= f else None

@@ -22,7 +22,7 @@ from agent.llm.drafts import NgramDrafts, PoseDrafts
 from agent.llm.generate import Generation, encode, eos_ids
 from agent.llm.lean import LeanLlama, head_rows
 
-DRAFT_TOKENS = 32  # draft tokens per row and step (see BENCHMARKS.md: 12 and 24 slower)
+DRAFT_TOKENS = 48  # draft tokens per row and step (see BENCHMARKS.md: 12, 24, 32 and 64 slower)
 PREFIX_SLOT = 0
 
 
