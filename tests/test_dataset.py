@@ -143,18 +143,9 @@ def test_dataset_bad_input_is_one_line_exit_2(tmp_path):
         assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
 
 
-def _dataset_parser():
-    import argparse
-
-    from sumo_drive.commands.dataset import add_parser
-
-    sub = argparse.ArgumentParser().add_subparsers()
-    add_parser(sub)
-    return sub.choices["dataset"]
-
-
 def test_dataset_refuses_the_held_out_suites_seeds(tmp_path):
     from eval.scenarios.suite import held_out_seeds
+    from sumo_drive.cli import build_parser
     from sumo_drive.commands.common import parse_seeds
 
     held = held_out_seeds()
@@ -164,7 +155,7 @@ def test_dataset_refuses_the_held_out_suites_seeds(tmp_path):
     assert result.returncode == 2, result.stderr
     assert f"seed {seed} on network '{net}' is held out" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and not (tmp_path / "o" / "episodes").exists()
-    default = set(parse_seeds(_dataset_parser().get_default("seeds"), "--seeds"))
+    default = set(parse_seeds(build_parser().parse_args(["dataset"]).seeds, "--seeds"))
     assert not any(default & s for s in held.values()), held
 
 
