@@ -40,6 +40,20 @@ def test_objects_out_of_the_way_do_not_lead(agent):
     assert leader_of(scene(speed=10.0, agents=[agent]), [RenderedObject(1, "vehicle", agent)]) is None
 
 
+def test_the_agent_in_the_way_is_shown_behind_a_crowd_of_nearer_ones():
+    """Eight agents beside and behind the ego are nearer than the car standing in its lane 25 m ahead; the prompt
+    shows it in the last of its six places (nearest first still holds) and it leads."""
+    crowd = [vehicle(f"c{k}", -3.0 - 2.0 * k, 3.5 * (-1) ** k) for k in range(8)]  # 3.5 ... 17 m, none in the way
+    blocker = vehicle("blocker", 25.0, 0.0)
+    sc = scene(speed=8.0, agents=[*crowd, blocker])
+    shown = select_objects(sc, LEADER)
+    assert [o.agent.id for o in shown] == ["c0", "c1", "c2", "c3", "c4", "blocker"]
+    assert lead(sc).object.agent.id == "blocker" and lead(sc).object.index == 6
+    alone = select_objects(scene(speed=8.0, agents=crowd), LEADER)  # nothing in the way: the six nearest
+    assert [o.agent.id for o in alone] == [f"c{k}" for k in range(6)]
+    assert lead(scene(speed=8.0, agents=crowd)) is None
+
+
 def test_pedestrian_crossing_the_lane_leads_and_faster_leader_never_closes():
     walker = vehicle("walker", 12.0, 1.5, vy=-1.2, length=0.5, width=0.5, category="pedestrian")
     leader = lead(scene(speed=8.0, agents=[walker]))

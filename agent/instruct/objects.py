@@ -1,5 +1,5 @@
-"""Which objects a prompt shows (the nearest K within a radius), their categories corrected from box size, and
-which of them leads the ego along its route."""
+"""Which objects a prompt shows (the nearest K within a radius, and always the one in the ego's way), their
+categories corrected from box size, and which of them leads the ego along its route."""
 from __future__ import annotations
 
 import math
@@ -51,10 +51,16 @@ def corrected_category(agent: AgentState) -> str:
 
 
 def select_objects(scene: Scene, settings: PromptSettings, correct_categories: bool = True) -> list[RenderedObject]:
-    """The nearest `objects.max_count` agents within `objects.radius` (box centre distance), nearest first."""
-    radius = settings.objects.radius
+    """The nearest `objects.max_count` agents within `objects.radius` (box centre distance), nearest first; when
+    the agent in the ego's way along its route is not among them, it takes the last place (it is the one object a
+    prompt must not drop: a car standing in the junction ahead behind a crowd of nearer walkers and followers)."""
+    radius, count = settings.objects.radius, settings.objects.max_count
     near = sorted((math.hypot(a.x, a.y), k) for k, a in enumerate(scene.agents) if math.hypot(a.x, a.y) <= radius)
-    chosen = [scene.agents[k] for _, k in near[:settings.objects.max_count]]
+    chosen = [scene.agents[k] for _, k in near[:count]]
+    if len(near) > count > 0:
+        blocking = in_the_way(scene, [scene.agents[k] for _, k in near])
+        if blocking is not None and blocking[0] >= count:
+            chosen[-1] = scene.agents[near[blocking[0]][1]]
     return [RenderedObject(i + 1, corrected_category(a) if correct_categories else a.category, a)
             for i, a in enumerate(chosen)]
 
@@ -72,21 +78,21 @@ class Leader:
         return min(self.gap / self.closing, cap) if self.closing > 0 else cap
 
 
-def leader_of(scene: Scene, objects: list[RenderedObject]) -> Leader | None:
-    """The nearest shown object whose box reaches into the ego's corridor (its width plus LEADER_MARGIN each side,
-    around the ego's offset from the path) ahead of its front bumper on the current route path (`scene.paths[0]`);
-    None when no shown object is in the way or the scene has no path."""
+def in_the_way(scene: Scene, agents: list[AgentState]) -> tuple[int, float, float] | None:
+    """The nearest agent whose box reaches into the ego's corridor (its width plus LEADER_MARGIN each side, around
+    the ego's offset from the path) ahead of its front bumper on the current route path: its index, the gap (m,
+    along the path from the front bumper to its nearest corner, 0 when touching) and the path's heading there (rad);
+    None when none is in the way or the scene has no path."""
     path = scene.route_path
-    if not objects or path is None:
+    if not agents or path is None:
         return None
     line, s_line = np.asarray(path.points, dtype=float), np.asarray(path.s, dtype=float)
-    ag = [o.agent for o in objects]
-    corners = geometry.box_corners(np.array([a.x for a in ag]), np.array([a.y for a in ag]),
-                                   np.array([a.yaw for a in ag]), np.array([a.length for a in ag]),
-                                   np.array([a.width for a in ag]))
+    corners = geometry.box_corners(np.array([a.x for a in agents]), np.array([a.y for a in agents]),
+                                   np.array([a.yaw for a in agents]), np.array([a.length for a in agents]),
+                                   np.array([a.width for a in agents]))
     s, lat = geometry.project_to_polyline(np.vstack([[0.0, 0.0], corners.reshape(-1, 2)]), line, s_line)
     s_ego, lat_ego = float(s[0]), float(lat[0])
-    s, lat = s[1:].reshape(len(ag), 4), lat[1:].reshape(len(ag), 4) - lat_ego
+    s, lat = s[1:].reshape(len(agents), 4), lat[1:].reshape(len(agents), 4) - lat_ego
     half = 0.5 * scene.ego.width + LEADER_MARGIN
     front = s_ego + 0.5 * scene.ego.length
     in_way = (lat.max(axis=1) > -half) & (lat.min(axis=1) < half) & (s.max(axis=1) > front) \
@@ -95,6 +101,16 @@ def leader_of(scene: Scene, objects: list[RenderedObject]) -> Leader | None:
         return None
     k = int(np.argmin(np.where(in_way, s.min(axis=1), np.inf)))
     s_near = float(s[k].min())
-    heading = float(geometry.interpolate_along(line, s_line, np.array([s_near]))[0, 2])  # the path's, there
-    along = ag[k].vx * math.cos(heading) + ag[k].vy * math.sin(heading)
-    return Leader(objects[k], max(s_near - front, 0.0), max(float(scene.ego.speed), 0.0) - along)
+    heading = float(geometry.interpolate_along(line, s_line, np.array([s_near]))[0, 2])
+    return k, max(s_near - front, 0.0), heading
+
+
+def leader_of(scene: Scene, objects: list[RenderedObject]) -> Leader | None:
+    """The nearest shown object in the ego's way along its route path (`in_the_way`) and how fast the ego closes on
+    it; None when no shown object is in the way or the scene has no path."""
+    found = in_the_way(scene, [o.agent for o in objects])
+    if found is None:
+        return None
+    k, gap, heading = found
+    along = objects[k].agent.vx * math.cos(heading) + objects[k].agent.vy * math.sin(heading)
+    return Leader(objects[k], gap, max(float(scene.ego.speed), 0.0) - along)
