@@ -11,6 +11,10 @@ release are written, each with its own undisturbed 8 s future. They show what th
 off from a standstill or a creep with the road ahead free (SUMO's driver never waits at a green light), while a red
 light or a queue ahead still holds it.
 
+Lapses (`lapses`, eval.dataset.lapses): the rule planner drives but now and then plans blind to the other road users,
+so the ego closes on what is ahead; the rule planner, seeing the real scene, labels every frame, and only the frames
+around the lapses are written.
+
 On-policy data (DAgger): with a `driver` model, the model drives the ego alone (no shield) and every planning instant
 is a sample labelled with the rule planner's plan for that scene, so the data show the states the model's own
 mistakes lead to and how to get out of them. The driver reads its own prompts; the samples are written in the job's.
@@ -47,6 +51,7 @@ from agent.instruct.render import ALL_STEPS, render_input, render_output
 from agent.instruct.settings import FINAL_ACTIONS, PromptSettings, load_prompts
 from agent.networks import Network
 from agent.types import PLAN_POSES, PLAN_STEP, Plan, Scene, SpeedHold
+from eval.dataset.lapses import LAPSE_AFTER, LAPSE_RANGE, LapsingRulePlanner, around_lapses, lapse_schedule
 
 SPLITS = ("train", "validation", "test")
 EPISODE_TIMEOUT = 3600.0  # s before a dataset episode's worker is killed
@@ -88,16 +93,19 @@ class DatasetJob:
     driver: Path | None = None  # a model directory: it drives, the rule planner labels (on-policy data)
     keep_tags: tuple[str, ...] = ()  # mining: only frames with one of these tags are written (empty: every frame)
     recoveries: bool = False  # expert episodes held slow, then let go; only the frames after the release
+    lapses: bool = False  # the rule planner drives with lapses, labels with its own plan; only the frames around them
 
     def fingerprint(self) -> str:
         """What makes shards reusable: the prompts file's text, the options, the episode lengths, the tag names, the
-        driver, the recoveries (a changed definition under an existing tag name is not noticed)."""
+        driver, the recoveries, the lapses (a changed definition under an existing tag name is not noticed)."""
         spec = {"prompts": self.prompts.read_text(encoding="utf-8"), "options": asdict(self.options),
                 "duration": self.duration, "warmup": self.warmup, "tags": SCENARIO_TAGS}
         if self.driver is not None:
             spec["driver"] = hashlib.sha256((self.driver / "model.safetensors").read_bytes()).hexdigest()
         if self.recoveries:
             spec["recoveries"] = {"window": RECOVERY_WINDOW, "hold": asdict(recovery_hold(0))}
+        if self.lapses:
+            spec["lapses"] = {"after": LAPSE_AFTER, "range": LAPSE_RANGE, "schedule": [asdict(d) for d in lapse_schedule(0)[:3]]}
         return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -115,7 +123,8 @@ class SceneCollector:
 
 
 class RuleLabeller(SceneCollector):
-    """A SceneCollector that also keeps the rule planner's plan for every scene (the on-policy labels)."""
+    """A SceneCollector that also keeps the rule planner's plan for every scene (the on-policy labels) and the sim
+    time of the ego's first collision."""
 
     def __init__(self, settings: PromptSettings) -> None:
         from agent.planners.rule import RulePlanner
@@ -123,10 +132,15 @@ class RuleLabeller(SceneCollector):
         super().__init__()
         self.rule = RulePlanner(prompts=settings)
         self.labels: list[np.ndarray] = []
+        self.first_collision: float | None = None
 
     def on_plan(self, scene: Scene, plan: Plan | None, origin: tuple[float, float, float]) -> None:
         super().on_plan(scene, plan, origin)
         self.labels.append(self.rule.plan(scene).poses)
+
+    def on_step(self, frame, events) -> None:
+        if self.first_collision is None and any(e.kind == "collision" for e in events):
+            self.first_collision = frame.time
 
 
 # ---------------------------------------------------------------- samples of one episode
@@ -266,19 +280,24 @@ def run_episode(task: tuple[DatasetJob, Network, int], decoder=None) -> dict:
                            expert_speed_factor=settings.rules.speed_limit_fraction,
                            expert_holds=(hold,) if hold else ())
     meta = {"network": network.name, "route": route.name, "seed": seed, "split": split_of(seed)}
-    if job.driver is None:
+    if job.driver is None and not job.lapses:
         collector = SceneCollector()
         result = Episode(config, ExpertPlanner(), (collector,)).run()
         records = episode_samples(collector.scenes, settings, job.options, meta)
         if hold and collector.scenes:
             records = after_release(records, collector.scenes[0].time, hold)
     else:
-        from agent.planners.llm import LLMPlanner
-
         labeller = RuleLabeller(settings)
-        driver = LLMPlanner(model=job.driver, mode="raw", decoder=decoder)  # it reads the prompts it was trained on
+        if job.driver is not None:
+            from agent.planners.llm import LLMPlanner
+
+            driver = LLMPlanner(model=job.driver, mode="raw", decoder=decoder)  # it reads the prompts it trained on
+        else:
+            driver = LapsingRulePlanner(lapse_schedule(seed), settings)
         result = Episode(config, driver, (labeller,)).run()
         records = labelled_samples(labeller.scenes, labeller.labels, settings, job.options, meta)
+        if job.lapses:
+            records = around_lapses(records, driver.lapses, labeller.first_collision)
     write_shard(job, network, seed, records, result.status, result.reason, time.process_time() - cpu_start)
     return {"network": network.name, "seed": seed, "samples": len(records), "status": result.status,
             "reason": result.reason}

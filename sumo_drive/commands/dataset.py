@@ -53,6 +53,10 @@ def add_parser(sub) -> None:
     p.add_argument("--recoveries", action="store_true",
                    help="SUMO's driver is held to a crawl or a stop for a few seconds, then let go: only the 8 s "
                         "after the release are written (moving off from low speed, which the expert rarely shows)")
+    p.add_argument("--lapses", action="store_true",
+                   help="the rule planner drives but now and then plans blind to the other road users for 1-3 s, "
+                        "and labels every frame with its plan for the real scene: only the frames around the lapses "
+                        "are written (closing fast on what is ahead and braking out of it)")
     p.add_argument("--no-chain", action="store_true", help="ablation: the response is the trajectory only")
     p.add_argument("--steps", type=_steps, default=(1, 2, 3, 4), help="ablation: chain steps kept, e.g. 1,4")
     p.add_argument("--previous-plan", action="store_true", help="ablation: the previous plan is part of the input")
@@ -116,11 +120,14 @@ def main(args) -> int:
             raise ConfigError("--previous-plan needs the expert's own plans: it does not combine with --driver")
         if args.recoveries:
             raise ConfigError("--recoveries holds SUMO's driver back: it does not combine with --driver")
+    if args.lapses and (args.driver is not None or args.recoveries or args.previous_plan):
+        other = "--driver" if args.driver is not None else "--recoveries" if args.recoveries else "--previous-plan"
+        raise ConfigError(f"--lapses has the rule planner drive: it does not combine with {other}")
     options = SampleOptions(chain=not args.no_chain, steps=args.steps, previous_plan=args.previous_plan,
                             category_correction=not args.no_category_correction)
     job = DatasetJob(networks=networks, seeds=seeds, out=args.out, prompts=prompts, options=options,
                      duration=args.duration, workers=args.workers, driver=args.driver,
-                     keep_tags=args.keep_tags, recoveries=args.recoveries)
+                     keep_tags=args.keep_tags, recoveries=args.recoveries, lapses=args.lapses)
     if args.quiet:
         summary = build(job)
     else:
