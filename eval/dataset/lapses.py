@@ -15,7 +15,7 @@ import math
 import random
 from dataclasses import dataclass
 
-from agent.instruct.objects import in_the_way
+from agent.instruct.objects import RenderedObject, leader_of
 from agent.types import Plan, Scene
 
 LAPSE_AFTER = 4.0  # s after a lapse's end whose frames are written
@@ -87,15 +87,10 @@ class LapsingRulePlanner:
 def time_to_contact(scene: Scene) -> float | None:
     """gap / closing speed (s; inf when not closing) to the road user in the ego's way within LAPSE_RANGE, or None
     when there is none or it pulls away from the ego."""
-    found = in_the_way(scene, list(scene.agents))
-    if found is None or found[1] > LAPSE_RANGE:
+    leader = leader_of(scene, [RenderedObject(i + 1, a.category, a) for i, a in enumerate(scene.agents)])
+    if leader is None or leader.gap > LAPSE_RANGE or leader.closing < -1e-6:
         return None
-    k, gap, heading = found
-    agent = scene.agents[k]
-    closing = scene.ego.speed - (agent.vx * math.cos(heading) + agent.vy * math.sin(heading))
-    if closing < -1e-6:
-        return None
-    return gap / closing if closing > 1e-6 else math.inf
+    return leader.time_to_contact(math.inf)
 
 
 def around_lapses(records: list[dict], lapses: list[Lapse], first_collision: float | None) -> list[dict]:
