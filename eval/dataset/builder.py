@@ -105,7 +105,8 @@ class DatasetJob:
         if self.recoveries:
             spec["recoveries"] = {"window": RECOVERY_WINDOW, "hold": asdict(recovery_hold(0))}
         if self.lapses:
-            spec["lapses"] = {"after": LAPSE_AFTER, "range": LAPSE_RANGE, "schedule": [asdict(d) for d in lapse_schedule(0)[:3]]}
+            spec["lapses"] = {"after": LAPSE_AFTER, "range": LAPSE_RANGE,
+                              "schedule": [asdict(d) for d in lapse_schedule(0)[:3]]}
         return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
 
 
