@@ -214,7 +214,8 @@ def test_driver_reads_its_own_prompts_while_samples_take_another_format(tmp_path
 def test_driver_bad_input_is_one_line_exit_2(tmp_path, tiny_compact_model):
     cases = [(("--driver", str(tmp_path)), "no model.safetensors there"),
              (("--driver", str(tiny_compact_model), "--previous-plan"), "does not combine with --driver"),
-             (("--driver", str(tiny_compact_model), "--recoveries"), "does not combine with --driver")]
+             (("--driver", str(tiny_compact_model), "--recoveries"), "does not combine with --driver"),
+             (("--driver", str(tiny_compact_model), "--lapses"), "does not combine with --driver")]
     for extra, message in cases:
         result = run_cli("dataset", "--out", str(tmp_path / "o"), *extra)
         assert result.returncode == 2, (extra, result.stderr)
