@@ -54,9 +54,9 @@ def add_parser(sub) -> None:
                    help="SUMO's driver is held to a crawl or a stop for a few seconds, then let go: only the 8 s "
                         "after the release are written (moving off from low speed, which the expert rarely shows)")
     p.add_argument("--lapses", action="store_true",
-                   help="the rule planner drives but now and then plans blind to the other road users for 1-3 s, "
-                        "and labels every frame with its plan for the real scene: only the frames around the lapses "
-                        "are written (closing fast on what is ahead and braking out of it)")
+                   help="the rule planner drives but now and then plans blind to the other road users (1.5-4 s, "
+                        "from the seed) and labels every frame with its plan for the real scene: only the frames "
+                        "around the lapses are written (closing fast on what is ahead and braking out of it)")
     p.add_argument("--no-chain", action="store_true", help="ablation: the response is the trajectory only")
     p.add_argument("--steps", type=_steps, default=(1, 2, 3, 4), help="ablation: chain steps kept, e.g. 1,4")
     p.add_argument("--previous-plan", action="store_true", help="ablation: the previous plan is part of the input")
