@@ -17,6 +17,9 @@ PATH_SPACING = 1.0  # m between RoutePath points
 DRIVABLE_RADIUS = 150.0  # m of drivable area around the ego given to planners
 NEIGHBOR_RADIUS = 60.0  # m
 DEFAULT_SPEED_LIMIT = 13.89  # m/s (50 km/h) where no lane limit is known yet
+DEAD_END_MARGIN = 1.0  # m: this close to the end of a lane that does not go on along the route, the ego is past it
+DEAD_END_LOOKAHEAD = 15.0  # m along the lane it moves to: the straight way there ...
+DEAD_END_OFF_ROAD = 0.5  # m: ... may leave the drivable area for at most this long
 
 _VCLASS_CATEGORY = {
     "truck": "truck", "trailer": "truck", "bus": "bus", "coach": "bus", "tram": "bus",
@@ -117,6 +120,41 @@ class RouteTracker:
             self.sequence = self.roadmap.lane_sequence(self.anchor_lane, self.route, self.index, needed + 50.0)
         return self.sequence
 
+    def leave_dead_end(self, x: float, y: float, horizon: float) -> bool:
+        """At the end of a lane that does not go on along the route (a lane that ends at a merge, a roundabout's
+        inner lane at the exit), anchor on the nearest lane of the same edge whose chain goes on and can be reached
+        over the road: the route path is then that lane's, with the ego beside it, instead of none (which leaves a
+        straight line ahead). Returns whether the anchor moved."""
+        seq = self.lane_sequence(horizon)
+        if seq is None or not seq.dead_end:
+            return False
+        s_ego, _ = geometry.project_to_polyline(np.array([[x, y]]), seq.points, seq.s)
+        if float(seq.s[-1] - s_ego[0]) >= DEAD_END_MARGIN:
+            return False
+        lane = self.roadmap.lanes[seq.lane_ids[0]]
+        siblings = self.roadmap.edge_lanes[lane.edge_id]
+        for j in sorted(range(len(siblings)), key=lambda j: (abs(j - lane.index), j)):
+            other = self.roadmap.lanes[siblings[j]]
+            if j == lane.index or not other.drivable:
+                continue
+            chain = self.roadmap.lane_sequence(other.id, self.route, self.index, self.anchor_pos + horizon + 50.0)
+            if chain.dead_end or not self._reachable(chain, x, y):
+                continue
+            on_lane, _ = geometry.project_to_polyline(np.array([[x, y]]), other.shape,
+                                                      geometry.arc_length(other.shape))
+            self.anchor_lane, self.anchor_pos, self.sequence = other.id, float(on_lane[0]), chain
+            return True
+        return False
+
+    def _reachable(self, chain: LaneSequence, x: float, y: float) -> bool:
+        """Whether the straight way from the ego to the chain's centre DEAD_END_LOOKAHEAD further on stays on the
+        drivable area (across a junction or an adjacent lane, not across the gore of an exit that split off)."""
+        s_here, _ = geometry.project_to_polyline(np.array([[x, y]]), chain.points, chain.s)
+        s_on = min(float(s_here[0]) + DEAD_END_LOOKAHEAD, float(chain.s[-1]))
+        target = (np.interp(s_on, chain.s, chain.points[:, 0]), np.interp(s_on, chain.s, chain.points[:, 1]))
+        way = shapely.LineString([(x, y), target])
+        return way.difference(self.roadmap.drivable_area).length <= DEAD_END_OFF_ROAD
+
     def _at_route_end(self, seq: LaneSequence) -> bool:
         return seq.dead_end or self.roadmap.lanes[seq.lane_ids[-1]].edge_id == self.route[-1]
 
@@ -175,11 +213,13 @@ class SceneBuilder:
         origin = (ego.x, ego.y, ego.yaw)
         horizon = self.path_horizon(tracker)
         paths = []
+        moved = tracker.leave_dead_end(ego.x, ego.y, horizon)
         sequence = tracker.lane_sequence(horizon)
         if sequence is not None:
             paths.append(self._route_path(sequence, 0, origin, horizon, ego.length, signal_states,
                                           tracker.approach_limit))
-            for offset, seq in tracker.adjacent_sequences(ego.lane_id, horizon):
+            beside = tracker.anchor_lane if moved else ego.lane_id
+            for offset, seq in tracker.adjacent_sequences(beside, horizon):
                 paths.append(self._route_path(seq, offset, origin, horizon, ego.length, signal_states,
                                               tracker.approach_limit))
         paths = [p for p in paths if p is not None]

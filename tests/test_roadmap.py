@@ -64,3 +64,44 @@ def test_walking_areas_and_crossings_are_never_followed():
     rm = RoadMap({ln.id: ln for ln in lanes}, [], {})
     assert rm.next_lane_on_route("a_0", "b") == ":j_0_0"
     assert rm.lane_sequence("a_0", ["a", "b"], 0, 250.0).lane_ids == ("a_0", ":j_0_0", "b_0")
+
+
+def _tracker_on_a0(route, x):
+    from agent.scene import RouteTracker
+    from agent.sim_types import EgoReading
+    rm = t_junction_map()
+    tracker = RouteTracker(rm, route, [100.0, 190.0])
+    tracker.update(EgoReading(x, 0.0, 0.0, 10.0, "a_0", x, "a", 4.5, 1.8))
+    return tracker
+
+
+def test_at_the_end_of_a_lane_that_leaves_the_route_the_anchor_moves_to_the_lane_that_goes_on():
+    tracker = _tracker_on_a0(["a", "c"], 99.5)
+    assert tracker.leave_dead_end(99.5, 0.0, 80.0)
+    assert tracker.anchor_lane == "a_1"
+    assert tracker.lane_sequence(80.0).lane_ids == ("a_1", ":j_1_0", "c_0")
+    assert abs(tracker.anchor_pos - 99.5) < 1e-6
+
+
+def test_the_anchor_stays_before_the_end_of_the_lane_and_where_the_lane_goes_on():
+    before_the_end = _tracker_on_a0(["a", "c"], 50.0)
+    assert not before_the_end.leave_dead_end(50.0, 0.0, 80.0)
+    assert before_the_end.anchor_lane == "a_0" and before_the_end.lane_sequence(80.0).dead_end
+    goes_on = _tracker_on_a0(["a", "b"], 99.5)
+    assert not goes_on.leave_dead_end(99.5, 0.0, 80.0)
+    assert goes_on.anchor_lane == "a_0"
+
+
+def test_the_anchor_does_not_move_to_a_lane_it_cannot_reach_over_the_road():
+    from agent.scene import RouteTracker
+    from agent.sim_types import EgoReading
+    lanes = [  # a_1 runs 10 m beside a_0 with no road between them; only a_1 goes on to c
+        lane("a_0", "a", 0, [(0, 0), (100, 0)]),
+        lane("a_1", "a", 1, [(0, 10), (100, 10)], successors=[":j_1_0"]),
+        lane(":j_1_0", ":j_1", 0, [(100, 10), (110, 10)], internal=True, successors=["c_0"]),
+        lane("c_0", "c", 0, [(110, 10), (300, 10)]),
+    ]
+    tracker = RouteTracker(RoadMap({ln.id: ln for ln in lanes}, [], {}), ["a", "c"], [100.0, 190.0])
+    tracker.update(EgoReading(99.5, 0.0, 0.0, 10.0, "a_0", 99.5, "a", 4.5, 1.8))
+    assert not tracker.leave_dead_end(99.5, 0.0, 80.0)
+    assert tracker.anchor_lane == "a_0"
