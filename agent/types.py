@@ -128,7 +128,7 @@ class Scene:
     speed_limit: float  # approach lane limit (m/s)
     lane_centerline: np.ndarray  # (N, 2) current lane, ego frame
     lane_boundaries: tuple[np.ndarray, ...]  # nearby lane boundary polylines, ego frame
-    paths: tuple[RoutePath, ...]  # route-following candidate centrelines; paths[0] is the current lane
+    paths: tuple[RoutePath, ...]  # route-following candidate centrelines; paths[0] is the lane the ego follows
     drivable_area: Any  # shapely geometry in the ego frame (lanes and junctions near the ego)
     route_remaining: float  # m of route left ahead of the ego
 

@@ -2,6 +2,8 @@ import numpy as np
 import shapely
 
 from agent.roadmap import Lane, RoadMap
+from agent.scene import RouteTracker
+from agent.sim_types import EgoReading
 
 
 def lane(lane_id, edge, index, shape, speed=13.89, internal=False, successors=()):
@@ -67,8 +69,6 @@ def test_walking_areas_and_crossings_are_never_followed():
 
 
 def _tracker_on_a0(route, x):
-    from agent.scene import RouteTracker
-    from agent.sim_types import EgoReading
     rm = t_junction_map()
     tracker = RouteTracker(rm, route, [100.0, 190.0])
     tracker.update(EgoReading(x, 0.0, 0.0, 10.0, "a_0", x, "a", 4.5, 1.8))
@@ -93,8 +93,6 @@ def test_the_anchor_stays_before_the_end_of_the_lane_and_where_the_lane_goes_on(
 
 
 def test_the_anchor_does_not_move_to_a_lane_it_cannot_reach_over_the_road():
-    from agent.scene import RouteTracker
-    from agent.sim_types import EgoReading
     lanes = [  # a_1 runs 10 m beside a_0 with no road between them; only a_1 goes on to c
         lane("a_0", "a", 0, [(0, 0), (100, 0)]),
         lane("a_1", "a", 1, [(0, 10), (100, 10)], successors=[":j_1_0"]),

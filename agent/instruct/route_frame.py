@@ -1,12 +1,13 @@
 """The route-relative trajectory (`trajectory_format: route`): 16 steps [progress, offset] along the route.
 
-The reference is the scene's route path in the ego's current lane (`scene.paths[0]`; without one the lane
-centreline, else a straight line ahead), extended straight past both ends. Step k says how far the ego's box
-centre moves along the reference in the k-th 0.5 s (m) and how far left of its centre it then is (m, right
-negative); a lane change is an offset toward the neighbouring lane's centre. Converting to and from the Plan's
-ego-frame poses is pure geometry (agent.geometry), so planners, the follower and the monitors stay as they are.
-Written steps are made drivable first (smooth_steps): the progress a car can drive from the ego's speed and
-acceleration, slower in curves and never over the lane's limit, and offsets that move only as the car moves on.
+The reference is the scene's route path in the ego's current lane (`scene.paths[0]`; past the end of a lane
+that leaves the route, the lane beside it that goes on; without one the lane centreline, else a straight line
+ahead), extended straight past both ends. Step k says how far the ego's box centre moves along the reference in
+the k-th 0.5 s (m) and how far left of its centre it then is (m, right negative); a lane change is an offset
+toward the neighbouring lane's centre. Converting to and from the Plan's ego-frame poses is pure geometry
+(agent.geometry), so planners, the follower and the monitors stay as they are. Written steps are made drivable
+first (smooth_steps): the progress a car can drive from the ego's speed and acceleration, slower in curves and
+never over the lane's limit, and offsets that move only as the car moves on.
 """
 from __future__ import annotations
 
