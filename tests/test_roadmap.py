@@ -68,9 +68,8 @@ def test_walking_areas_and_crossings_are_never_followed():
     assert rm.lane_sequence("a_0", ["a", "b"], 0, 250.0).lane_ids == ("a_0", ":j_0_0", "b_0")
 
 
-def _tracker_on_a0(route, x):
-    rm = t_junction_map()
-    tracker = RouteTracker(rm, route, [100.0, 190.0])
+def _tracker_on_a0(route, x, roadmap=None):
+    tracker = RouteTracker(roadmap or t_junction_map(), route, [100.0, 190.0])
     tracker.update(EgoReading(x, 0.0, 0.0, 10.0, "a_0", x, "a", 4.5, 1.8))
     return tracker
 
@@ -99,7 +98,6 @@ def test_the_anchor_does_not_move_to_a_lane_it_cannot_reach_over_the_road():
         lane(":j_1_0", ":j_1", 0, [(100, 10), (110, 10)], internal=True, successors=["c_0"]),
         lane("c_0", "c", 0, [(110, 10), (300, 10)]),
     ]
-    tracker = RouteTracker(RoadMap({ln.id: ln for ln in lanes}, [], {}), ["a", "c"], [100.0, 190.0])
-    tracker.update(EgoReading(99.5, 0.0, 0.0, 10.0, "a_0", 99.5, "a", 4.5, 1.8))
+    tracker = _tracker_on_a0(["a", "c"], 99.5, RoadMap({ln.id: ln for ln in lanes}, [], {}))
     assert not tracker.leave_dead_end(99.5, 0.0, 80.0)
     assert tracker.anchor_lane == "a_0"
