@@ -4,7 +4,8 @@
 2. collision considerations: the ego 1 s ahead at constant acceleration vs objects at constant velocity, box
    distance (agent/geometry.py) under the warning / critical distances, where each object is;
 3. traffic light of the next signal, speed limit (x the allowed fraction), lane-line contact of the ego's box;
-4. final action from the future: keep in place, or {accelerate, keep, decelerate} x direction.
+4. final action from the future: keep in place, or {accelerate, keep, decelerate} x direction; with a target line
+   in the prompts, the speed the future reaches (agent.instruct.speed_target).
 Numbers in the chain are rounded to the prompt precision here, so that a rendered chain parses back equal.
 """
 from __future__ import annotations
@@ -19,6 +20,7 @@ from agent.instruct.objects import RenderedObject, select_objects
 from agent.instruct.route_frame import poses_to_route, reference_of
 from agent.instruct.rules_ahead import must_brake_for_limit
 from agent.instruct.settings import KEEP_IN_PLACE, WHERE_COUNT, PromptSettings
+from agent.instruct.speed_target import target_index, target_speed
 from agent.types import PLAN_STEP, Scene
 
 CENTERLINE_LENGTH = 50.0  # m of the current lane judged by step 1 (and rendered)
@@ -43,6 +45,7 @@ class Chain:
     speed_limit: str | None
     lane: str | None
     final: str | None
+    target_speed: float | None = None  # m/s the plan reaches (prompts with a target line; agent.instruct.speed_target)
 
 
 # ---------------------------------------------------------------- step 1
@@ -154,7 +157,7 @@ def final_action(scene: Scene, future: np.ndarray, settings: PromptSettings) -> 
     step_speed = np.linalg.norm(np.diff(pts, axis=0), axis=1) / PLAN_STEP  # at 0.25, 0.75, ... s
     if step_speed.mean() < r.keep_in_place_speed:
         return KEEP_IN_PLACE
-    n = max(int(round(r.accel_horizon / PLAN_STEP)), 2)
+    n = target_index(settings) + 1
     accel = (step_speed[n - 1] - step_speed[0]) / ((n - 1) * PLAN_STEP)  # the mean second difference
     speed = "accelerate" if accel > r.accel_threshold else "decelerate" if accel < -r.accel_threshold else "keep"
     return f"{speed}_{_direction(scene, future, settings)}"
@@ -203,7 +206,7 @@ def label_chain(scene: Scene, objects: list[RenderedObject], future: np.ndarray,
         lane = f"{contact}_changing" if final.endswith(f"lane_change_{contact}") else contact
     return Chain(preliminary=preliminary_action(scene, settings), collisions=collision_notes(scene, objects, settings),
                  light=light_state(scene, settings), speed_limit=speed_limit_state(scene, settings), lane=lane,
-                 final=final)
+                 final=final, target_speed=target_speed(scene, future, settings) if settings.has_target else None)
 
 
 def chain_for_plan(scene: Scene, poses: np.ndarray, settings: PromptSettings) -> Chain:

@@ -7,7 +7,7 @@ marker, a wrong count, a non-number, NaN/inf, or a jump no car can make (rules.m
 rules.max_yaw_step radians in one 0.5 s step; in the route format rules.max_step metres of progress per step,
 going backwards or rules.max_offset from the path). Chain lines are matched against the output templates and the
 vocabulary; a step that does not read back is None. In the route format the chain's lane decision must agree
-with the offsets (`agreement`).
+with the offsets, and its speed target (where the prompts write one) with the progress (`agreement`).
 """
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ from agent.instruct.chain import Chain, CollisionNote
 from agent.instruct.route_frame import (STRAIGHT_AHEAD, limits_of, reference_along, reference_of,
                                        route_to_poses, smooth_steps)
 from agent.instruct.settings import FINAL_ACTIONS, KEEP_IN_PLACE, PromptSettings
+from agent.instruct.speed_target import speed_agreement
 from agent.types import PLAN_POSES, PLAN_STEP, Scene
 
 REVERSE_TOLERANCE = 0.5  # m: a route step may go back this little (rounding), no more
@@ -42,7 +43,7 @@ class ParseResult:
     reason: str
     poses: np.ndarray | None
     chain: Chain | None
-    agreement: str = "ok"  # route format: 'ok' or how the chain's lane decision and the offsets disagree
+    agreement: str = "ok"  # route format: 'ok' or how the chain's lane decision or speed target and the steps disagree
     route: np.ndarray | None = None  # route format: the (16, 2) [progress, offset] steps as written
 
 
@@ -71,7 +72,10 @@ def parse_output(text: str, settings: PromptSettings, scene: Scene | None = None
         speed, accel = float(steps[0, 0]) / PLAN_STEP, 0.0
     limits = limits_of(scene) if scene is not None else None
     poses = route_to_poses(smooth_steps(steps, ref, speed, accel, limits), ref)
-    return ParseResult(True, "ok", poses, chain, lane_agreement(chain, steps, settings), steps)
+    agreement = lane_agreement(chain, steps, settings)
+    if agreement == "ok" and chain is not None and settings.has_target:
+        agreement = speed_agreement(chain.final, chain.target_speed, steps[:, 0], settings)
+    return ParseResult(True, "ok", poses, chain, agreement, steps)
 
 
 def _groups(text: str, width: int, names: str) -> tuple[np.ndarray | None, str]:
@@ -162,7 +166,7 @@ def _matchers(settings: PromptSettings) -> dict:
     o, v = settings.output, settings.vocabulary
     return {
         "lines": {name: _template_regex(o[name]) for name in ("preliminary", "collisions", "light", "speed", "lane",
-                                                              "final")},
+                                                              "final", "target") if name in o},
         "object": _template_regex(o["collision_object"]),
         "preliminary": _reverse(v["preliminary"]), "light": _reverse(v["light"]),
         "speed": _reverse(v["speed_limit"]), "lane": _reverse(v["lane"]), "level": _reverse(v["level"]),
@@ -200,7 +204,16 @@ def parse_chain(text: str, settings: PromptSettings) -> Chain | None:
         preliminary=m["preliminary"].get(found.get("preliminary")),
         collisions=_collisions(found["collisions"], settings, m) if "collisions" in found else None,
         light=m["light"].get(found.get("light")), speed_limit=m["speed"].get(found.get("speed")),
-        lane=m["lane"].get(found.get("lane")), final=m["final"].get(found.get("final")))
+        lane=m["lane"].get(found.get("lane")), final=m["final"].get(found.get("final")),
+        target_speed=_speed(found.get("target")))
+
+
+def _speed(text: str | None) -> float | None:
+    """A non-negative finite number of the chain's text, else None."""
+    if text is None or not _NUMBER.fullmatch(text):
+        return None
+    value = float(text)
+    return value if math.isfinite(value) and value >= 0 else None
 
 
 def _collisions(text: str, settings: PromptSettings, m: dict) -> tuple[CollisionNote, ...] | None:

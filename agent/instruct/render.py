@@ -166,6 +166,8 @@ def render_chain(chain: Chain, settings: PromptSettings, steps: tuple[int, ...] 
                   o["lane"].format(lane=v["lane"][chain.lane])]
     if 4 in steps:
         lines.append(o["final"].format(action=settings.final_phrase(chain.final)))
+        if settings.has_target and chain.target_speed is not None:
+            lines.append(o["target"].format(speed=fmt(chain.target_speed, settings.precision.speed)))
     return "\n".join(lines)
 
 

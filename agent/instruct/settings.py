@@ -47,6 +47,9 @@ _OUTPUT_FIELDS = {
     "no_collisions": set(), "light": {"light"}, "speed": {"speed"}, "lane": {"lane"}, "final": {"action"},
     "trajectory": set(),
 }
+# an optional output line after the final action: the speed the plan reaches at the end of rules.accel_horizon,
+# which the trajectory's progress then keeps to (agent.instruct.speed_target)
+_OPTIONAL_OUTPUT_FIELDS = {"target": {"speed"}}
 _VOCAB_KEYS = {
     "preliminary": ("straight", "left", "right", "u_turn"), "speed": SPEEDS, "direction": DIRECTIONS,
     "light": ("green", "yellow", "red", "unknown"), "speed_limit": ("exceeded", "approaching", "safe", "none"),
@@ -94,6 +97,8 @@ class Rules:
     crossing_margin: float = 1.5  # m: a pedestrian this close to a crossing's surface is at it
     cyclist_margin: float = 1.5  # m beside the lane's edge within which a cyclist is shown as beside the lane
     cyclist_range: float = 40.0  # m along the route (behind or ahead) within which cyclists are shown
+    target_tolerance: float = 0.15  # m: how far the target step's progress may stray from the chain's target
+    ramp_tolerance: float = 0.5  # m: how far a step before it may stray from the ramp from the first step to it
 
 
 @dataclass(frozen=True)
@@ -131,6 +136,11 @@ class PromptSettings:
     output: dict[str, str]
     vocabulary: dict[str, Any]
     trajectory_format: str = "poses"
+
+    @property
+    def has_target(self) -> bool:
+        """Whether the chain writes the speed its plan reaches (the `output.target` line)."""
+        return "target" in self.output
 
     def final_phrase(self, action: str) -> str:
         """The words of a final-action key (FINAL_ACTIONS)."""
@@ -275,7 +285,10 @@ def parse_settings(data: Any, path: Path) -> PromptSettings:
     for group in _OPTIONAL_INPUT_GROUPS:
         if any(name in raw_input for name in group):
             inp.update(_templates(raw_input, group, "input", path, exact=False))
-    out = _templates(_section(data, "output", path), _OUTPUT_FIELDS, "output", path, exact=True)
+    raw_output = _section(data, "output", path)
+    out = _templates(raw_output, _OUTPUT_FIELDS, "output", path, exact=True)
+    if "target" in raw_output:
+        out.update(_templates(raw_output, _OPTIONAL_OUTPUT_FIELDS, "output", path, exact=True))
     vocab = _vocabulary(_section(data, "vocabulary", path), path)
     trajectory_format = data.get("trajectory_format", TRAJECTORY_FORMATS[0])
     if trajectory_format not in TRAJECTORY_FORMATS:

@@ -6,7 +6,8 @@ commas are forced (and fed to the model together with the number before them, on
 each number is the best-scoring token among the numbers of the right precision and range (positions at
 `trajectory_position` decimals, steps within `rules.max_step` / sqrt(2), yaws at `trajectory_yaw` decimals within
 `rules.max_yaw_step` (steps) or pi (poses); route progress within 0 ... `rules.max_step`, offsets within
-`rules.max_offset`). So every answer has exactly PLAN_POSES well-formed poses, in 48 forward passes (32 in the
+`rules.max_offset`; with a speed target in the chain, each progress step within the target's window,
+agent.instruct.speed_target). So every answer has exactly PLAN_POSES well-formed poses, in 48 forward passes (32 in the
 route format) instead of about 100.
 """
 from __future__ import annotations
@@ -19,7 +20,9 @@ from dataclasses import dataclass
 import torch
 from transformers import DynamicCache
 
+from agent.instruct.parse import parse_chain
 from agent.instruct.settings import PromptSettings
+from agent.instruct.speed_target import progress_window
 from agent.llm.generate import Generation, encode, prefix_cache
 from agent.llm.model import LanguageModel
 from agent.llm.numeric_tokenizer import decimals, is_number
@@ -58,8 +61,50 @@ class PoseGrammar:
             self.allowed = {"position": ids(d, -reach, reach), "yaw": ids(p.trajectory_yaw, -yaw_max, yaw_max)}
         if not all(len(v) for v in self.allowed.values()):
             raise ValueError("the tokenizer has no number tokens at the trajectory's precision")
+        pieces = {i: piece for piece, i in numbers}
+        self.values = {kind: torch.tensor([float(pieces[i]) for i in ids.tolist()])
+                       for kind, ids in self.allowed.items()}
+        self.settings = settings
+        self.targets = self.route and settings.has_target  # the chain's speed target bounds the progress
+        self._chains: dict[tuple[int, ...], tuple] = {}
+        self._tokenizer = tokenizer
+        progress = [k for k, (kind, _) in enumerate(self.slots()) if kind == "progress"]
+        self._step_of = {slot: step for step, slot in enumerate(progress)}  # a progress slot -> its plan step
+        self._first = progress[0] if progress else None
         marker = tokenizer(settings.output["trajectory"], add_special_tokens=False)["input_ids"]
         self.marker = list(marker)
+
+    def narrow(self, kind: str, state: int, out) -> str | tuple[str, float, float]:
+        """The allowed set of number slot `state` after the answer `out` (whose last `state` tokens fill the slots
+        before it): `kind`, or (kind, low, high) where the chain's speed target bounds a progress step
+        (agent.instruct.speed_target), clipped to the kind's range."""
+        if not self.targets or kind != "progress":
+            return kind
+        written = list(out[len(out) - state:]) if state else []
+        chain = tuple(out[:len(out) - state])
+        if chain not in self._chains:
+            if len(self._chains) > 256:
+                self._chains.clear()
+            found = parse_chain(self._tokenizer.decode(list(chain), skip_special_tokens=True), self.settings)
+            self._chains[chain] = (None, None) if found is None else (found.final, found.target_speed)
+        final, target = self._chains[chain]
+        first = float(self._tokenizer.convert_ids_to_tokens(written[self._first])) \
+            if len(written) > self._first else None
+        window = progress_window(final, target, first, self._step_of[state], self.settings)
+        if window is None:
+            return kind
+        values = self.values[kind]
+        top, bottom = float(values.max()), float(values.min())
+        low, high = min(max(window[0], bottom), top), max(min(window[1], top), bottom)
+        return kind, round(min(low, high), 6), round(max(low, high), 6)
+
+    def within(self, what: str | tuple[str, float, float]) -> torch.Tensor:
+        """A boolean mask over `allowed[kind]`: the numbers an allowed set (from narrow) takes."""
+        if isinstance(what, str):
+            return torch.ones(len(self.allowed[what]), dtype=torch.bool)
+        kind, low, high = what
+        values = self.values[kind]
+        return (values >= low - 1e-6) & (values <= high + 1e-6)
 
     @staticmethod
     def supports(tokenizer) -> bool:
@@ -135,12 +180,13 @@ class ConstrainedDecoder:
                 finish = "stop"
                 break
         if finish == "stop":
-            for kind, token in self.grammar.slots():
+            for slot, (kind, token) in enumerate(self.grammar.slots()):
                 if kind == "token":
                     state.pending.append(token)
                     out.append(token)
                     continue
-                allowed = self.grammar.allowed[kind]
+                what = self.grammar.narrow(kind, slot, out)
+                allowed = self.grammar.allowed[kind][self.grammar.within(what)]
                 scores = self._step(state)
                 token = int(allowed[scores[allowed].argmax()])
                 out.append(token)

@@ -24,6 +24,7 @@ from agent.llm.lean import LeanLlama, head_rows
 
 DRAFT_TOKENS = 48  # draft tokens per row and step (see BENCHMARKS.md: 12, 24, 32 and 64 slower)
 PREFIX_SLOT = 0
+NARROWED_CACHE = 4096  # narrowed allowed sets (and their masks) kept before the caches start again
 
 
 @dataclass
@@ -63,7 +64,8 @@ class LeanDecoder:
         self.draft_tokens = draft_tokens
         self.lean = LeanLlama(lm.model, slots + 1)
         self.heads = {kind: (ids.tolist(), head_rows(self.lean, ids)) for kind, ids in rules.allowed.items()}
-        self.allowed = {kind: set(ids) for kind, (ids, _) in self.heads.items()}
+        self.allowed: dict[object, set[int]] = {kind: set(ids) for kind, (ids, _) in self.heads.items()}
+        self.masks: dict[object, torch.Tensor] = {}  # a narrowed set -> the head's ids outside it
         self.poses = PoseDrafts(lm.tokenizer, rules) if isinstance(rules, ChainThenPoses) else None
         self.prefix_ids = encode(lm, prefix) if prefix else []
         self.rows: dict[int, _Row] = {}
@@ -123,16 +125,16 @@ class LeanDecoder:
         else:
             proposed = row.drafts.propose(self.draft_tokens)
         for token in proposed:
-            kind, what = self.rules.expect(state)
+            kind, what = self.rules.expect(state, tail)
             if kind == DONE or (kind == FORCED and token != what):
                 break
-            if kind == CHOOSE and what is not None and token not in self.allowed[what]:
+            if kind == CHOOSE and what is not None and token not in self._allowed(what):
                 break
             expects.append((kind, what))
             draft.append(token)
             tail.append(token)
             state = self.rules.after(state, tail)
-        expects.append(self.rules.expect(state))
+        expects.append(self.rules.expect(state, tail))
         return draft, expects
 
     # ------------------------------------------------------------ one step for every row
@@ -164,12 +166,28 @@ class LeanDecoder:
                                  s.accepted + kept)
         return finished
 
+    def _allowed(self, what) -> set[int]:
+        """The token ids of an allowed set: a kind, or (kind, low, high) narrowed by the rules."""
+        if len(self.allowed) > NARROWED_CACHE:
+            self.allowed = {kind: set(ids) for kind, (ids, _) in self.heads.items()}
+            self.masks = {}
+        if what not in self.allowed:
+            ids = self.heads[what[0]][0]
+            self.allowed[what] = {i for i, keep in zip(ids, self.rules.within(what).tolist()) if keep}
+        return self.allowed[what]
+
     def _choose(self, hidden: torch.Tensor, what) -> list[int]:
         """The greedy token of each hidden row among the allowed set `what` (None: any token)."""
         if what is None:
             return self.lean.logits(hidden).argmax(dim=-1).tolist()
-        ids, head = self.heads[what]
-        return [ids[i] for i in self.lean.logits(hidden, head).argmax(dim=-1).tolist()]
+        kind = what if isinstance(what, str) else what[0]
+        ids, head = self.heads[kind]
+        logits = self.lean.logits(hidden, head)
+        if not isinstance(what, str):
+            if what not in self.masks:
+                self.masks[what] = ~self.rules.within(what).to(logits.device)
+            logits = logits.masked_fill(self.masks[what], float("-inf"))
+        return [ids[i] for i in logits.argmax(dim=-1).tolist()]
 
     def _advance(self, row: _Row, draft: list[int], expects: list, choices: dict[int, int]) -> int:
         """Keep the agreed draft tokens and the model's next choice, then the forced tokens after it; returns how
@@ -189,7 +207,7 @@ class LeanDecoder:
             row.pending.append(token)
             break
         while True:
-            kind, what = self.rules.expect(row.state)
+            kind, what = self.rules.expect(row.state, row.out)
             if kind != FORCED:
                 return kept
             self._append(row, what)

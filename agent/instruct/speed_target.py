@@ -1,0 +1,70 @@
+"""The chain's speed target (prompts with an `output.target` line): the speed the plan reaches, and what it holds.
+
+The final action says accelerate / keep speed / decelerate; the target says to what: the speed over the plan's
+step that ends at `rules.accel_horizon` (the step the final action's acceleration class is judged by). A trajectory
+keeps to its chain when its progress in that step is the target's (within `rules.target_tolerance` metres), the
+steps before it lie on the straight ramp from its first step to that one (within `rules.ramp_tolerance`: a steady
+change of speed, not a cruise and a late brake), and, after `keep in place`, no step moves faster than
+`rules.keep_in_place_speed`. The grammar-constrained decoders choose each progress number inside these
+windows, so the trajectory carries out the decision the chain wrote; the parser checks the same windows for
+answers from other decoders.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from agent.instruct.route_frame import poses_to_route, reference_of
+from agent.instruct.settings import KEEP_IN_PLACE, PromptSettings
+from agent.types import PLAN_POSES, PLAN_STEP, Scene
+
+
+def target_index(settings: PromptSettings) -> int:
+    """The 0-based plan step whose speed is the target (it ends at rules.accel_horizon)."""
+    return max(int(round(settings.rules.accel_horizon / PLAN_STEP)), 2) - 1
+
+
+def step_speeds(scene: Scene, future: np.ndarray, settings: PromptSettings) -> np.ndarray:
+    """The mean speed (m/s) over each 0.5 s step of a future (16, 3): along the route path in the route format
+    (the progress the trajectory writes), else the distance between box-centre poses."""
+    future = np.asarray(future, dtype=float)
+    if settings.trajectory_format == "route":
+        return poses_to_route(future, reference_of(scene))[:, 0] / PLAN_STEP
+    pts = np.vstack([[0.0, 0.0], future[:, :2]])
+    return np.linalg.norm(np.diff(pts, axis=0), axis=1) / PLAN_STEP
+
+
+def target_speed(scene: Scene, future: np.ndarray, settings: PromptSettings) -> float:
+    """The target a future's chain writes: its speed over step target_index, rounded to precision.speed."""
+    speed = max(float(step_speeds(scene, future, settings)[target_index(settings)]), 0.0)
+    return round(speed, settings.precision.speed) + 0.0
+
+
+def progress_window(final: str | None, target: float | None, first: float | None, index: int,
+                    settings: PromptSettings) -> tuple[float, float] | None:
+    """(lowest, highest) metres of progress step `index` (0-based) may take after a chain's final action and
+    target, given the trajectory's first step (None before it is written); None where the chain sets no bound."""
+    tol = settings.rules.target_tolerance
+    if final == KEEP_IN_PLACE:
+        return 0.0, settings.rules.keep_in_place_speed * PLAN_STEP
+    if target is None or final is None:
+        return None
+    goal, n = target * PLAN_STEP, target_index(settings)
+    if index == n:
+        return goal - tol, goal + tol
+    if 0 < index < n and first is not None:
+        ramp = first + (goal - first) * index / n
+        return ramp - settings.rules.ramp_tolerance, ramp + settings.rules.ramp_tolerance
+    return None
+
+
+def speed_agreement(final: str | None, target: float | None, progress: np.ndarray,
+                    settings: PromptSettings) -> str:
+    """'ok', or which step's progress (metres per 0.5 s, as written) leaves the window of the chain's target."""
+    progress = np.asarray(progress, dtype=float)
+    for k in range(min(len(progress), PLAN_POSES)):
+        window = progress_window(final, target, float(progress[0]), k, settings)
+        if window is not None and not window[0] - 1e-9 <= progress[k] <= window[1] + 1e-9:
+            said = "keeps in place" if final == KEEP_IN_PLACE else f"reaches {target:g} m/s"
+            return (f"the chain {said} but step {k + 1} moves {progress[k]:.1f} m "
+                    f"(between {window[0]:.2f} and {window[1]:.2f} m)")
+    return "ok"
