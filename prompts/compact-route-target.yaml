@@ -1,8 +1,9 @@
 # The route-relative InstructChain prompt with a speed target: compact-route.yaml, and after the final action the
 # chain writes the speed the plan reaches in 3 s (`Speed in 3 s: 1.2 m/s`, the speed over the 2.5-3 s step). The
-# trajectory keeps to it: the constrained decoders choose that step's progress within target_tolerance of the
-# target's, the steps before it near the ramp from the first step to that one, and no move after "keep in place"
-# (agent.instruct.speed_target); so the decision the chain writes is the one the trajectory carries out.
+# trajectory keeps to it: the constrained decoders choose each progress step of the first 3 s near the straight
+# ramp of speed from the ego's speed now to the target (that step within target_tolerance, those before it within
+# ramp_tolerance), and after "keep in place" no more than the ramp down to 0 (agent.instruct.speed_target); so the
+# decision the chain writes is the one the trajectory carries out.
 rules:
   speed_limit_fraction: 0.98    # the highest fraction of the posted limit the ego may drive at (2 % below it:
                                 # a 0.1 m step of progress per 0.5 s is 0.2 m/s, so a plan at the limit rounds above it)
@@ -30,7 +31,7 @@ rules:
   cyclist_margin: 1.5           # m beside the lane's edge within which a cyclist is shown
   cyclist_range: 40.0           # m along the route (behind or ahead) within which cyclists are shown
   target_tolerance: 0.15        # m: the 2.5-3 s step's progress may stray this far from the target's
-  ramp_tolerance: 0.5           # m: a step before it may stray this far from the ramp from the first step to it
+  ramp_tolerance: 0.5           # m: a step before it may stray this far from the ramp from the ego's speed to it
 
 objects:
   max_count: 6                  # nearest objects (by centre distance) rendered in the input

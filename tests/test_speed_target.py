@@ -66,16 +66,19 @@ def test_a_trajectory_that_ignores_the_target_disagrees_with_its_chain():
     assert "keeps in place but step 9" in parse_output(_answer(still, [0.0] * 8 + [0.5] * 8), S, scene()).agreement
 
 
-def test_the_windows_bound_the_target_step_and_the_ramp_to_it():
-    tol = S.rules.target_tolerance
-    assert progress_window("decelerate_straight", 2.0, 4.8, 5, S) == pytest.approx((1.0 - tol, 1.0 + tol))
-    ramp, width = 4.8 + (1.0 - 4.8) * 2 / 5, S.rules.ramp_tolerance  # 2 of the 5 steps from the first to it
-    assert progress_window("decelerate_straight", 2.0, 4.8, 2, S) == pytest.approx((ramp - width, ramp + width))
-    assert progress_window("decelerate_straight", 2.0, None, 0, S) is None  # the first step is the model's own
-    assert progress_window("decelerate_straight", 2.0, 4.8, 9, S) is None  # after the horizon too
-    assert progress_window("keep_in_place", None, None, 12, S) == (0.0, S.rules.keep_in_place_speed * PLAN_STEP)
-    assert progress_window("keep_straight", None, 4.8, 5, S) is None  # no target read: no bound
-    assert speed_agreement(None, None, np.full(16, 9.0), S) == "ok"
+def test_the_windows_follow_the_ramp_from_the_ego_speed_to_the_target():
+    tol, width, dt = S.rules.target_tolerance, S.rules.ramp_tolerance, PLAN_STEP
+    assert progress_window("decelerate_straight", 2.0, 10.0, 5, S) == pytest.approx((1.0 - tol, 1.0 + tol))
+    ramp = dt * (10.0 + (2.0 - 10.0) * 2.5 / 5.5)  # the middle of step 3, on the way from 10 to 2 m/s at 2.75 s
+    assert progress_window("decelerate_straight", 2.0, 10.0, 2, S) == pytest.approx((ramp - width, ramp + width))
+    assert progress_window("decelerate_straight", 2.0, 10.0, 9, S) is None  # after the target's step: the model's
+    assert progress_window("decelerate_straight", 2.0, None, 2, S) is None  # no speed known: no bound
+    assert progress_window("keep_straight", None, 10.0, 5, S) is None  # no target read: no bound
+    still = S.rules.keep_in_place_speed * dt
+    assert progress_window("keep_in_place", None, 0.0, 0, S) == pytest.approx((0.0, still))
+    assert progress_window("keep_in_place", None, 2.0, 0, S)[1] > 0.9  # rolling to a stop
+    assert progress_window("keep_in_place", None, 2.0, 12, S) == pytest.approx((0.0, still))
+    assert speed_agreement(None, None, 10.0, np.full(16, 9.0), S) == "ok"
 
 
 def test_expert_plans_keep_to_the_windows_of_their_own_labels():
@@ -102,10 +105,10 @@ def _forced_chain_rules(grammar, eos: int, chain_ids: list[int]):
     from agent.llm.answers import CHAIN, FORCED, ChainThenPoses
 
     class ForcedChain(ChainThenPoses):
-        def expect(self, state, out=()):
+        def expect(self, state, out=(), context=None):
             if state == CHAIN and len(out) < len(chain_ids):
                 return FORCED, chain_ids[len(out)]
-            return super().expect(state, out)
+            return super().expect(state, out, context)
 
     return ForcedChain(grammar, eos, max_chain_tokens=len(chain_ids) + 1)
 
@@ -119,7 +122,7 @@ def test_both_decoders_hold_the_chains_target_and_agree_token_for_token(tiny_com
     lm = load_model(tiny_compact_model, dtype="fp32")
     chain_ids = lm.tokenizer(CHAIN + S.output["trajectory"], add_special_tokens=False)["input_ids"]
     assert lm.tokenizer.decode(chain_ids) == CHAIN + "Trajectory:"  # every piece is a token
-    prompt = S.prompt(S.instruction(), render_input(scene(), [], S))
+    prompt = S.prompt(S.instruction(), render_input(scene(speed=10.0), [], S))
 
     reference = ConstrainedDecoder(lm, S, max_chain_tokens=len(chain_ids) + 1)
     forced = iter(chain_ids)
@@ -149,4 +152,4 @@ def test_both_decoders_hold_the_chains_target_and_agree_token_for_token(tiny_com
 
 
 def _keeps_to_target(parsed) -> bool:
-    return speed_agreement(parsed.chain.final, parsed.chain.target_speed, parsed.route[:, 0], S) == "ok"
+    return speed_agreement(parsed.chain.final, parsed.chain.target_speed, 10.0, parsed.route[:, 0], S) == "ok"

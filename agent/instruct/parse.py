@@ -74,7 +74,7 @@ def parse_output(text: str, settings: PromptSettings, scene: Scene | None = None
     poses = route_to_poses(smooth_steps(steps, ref, speed, accel, limits), ref)
     agreement = lane_agreement(chain, steps, settings)
     if agreement == "ok" and chain is not None and settings.has_target:
-        agreement = speed_agreement(chain.final, chain.target_speed, steps[:, 0], settings)
+        agreement = speed_agreement(chain.final, chain.target_speed, speed, steps[:, 0], settings)
     return ParseResult(True, "ok", poses, chain, agreement, steps)
 
 

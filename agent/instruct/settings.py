@@ -98,7 +98,7 @@ class Rules:
     cyclist_margin: float = 1.5  # m beside the lane's edge within which a cyclist is shown as beside the lane
     cyclist_range: float = 40.0  # m along the route (behind or ahead) within which cyclists are shown
     target_tolerance: float = 0.15  # m: how far the target step's progress may stray from the chain's target
-    ramp_tolerance: float = 0.5  # m: how far a step before it may stray from the ramp from the first step to it
+    ramp_tolerance: float = 0.5  # m: how far a step before it may stray from the ramp from the ego speed to it
 
 
 @dataclass(frozen=True)

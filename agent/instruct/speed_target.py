@@ -2,10 +2,10 @@
 
 The final action says accelerate / keep speed / decelerate; the target says to what: the speed over the plan's
 step that ends at `rules.accel_horizon` (the step the final action's acceleration class is judged by). A trajectory
-keeps to its chain when its progress in that step is the target's (within `rules.target_tolerance` metres), the
-steps before it lie on the straight ramp from its first step to that one (within `rules.ramp_tolerance`: a steady
-change of speed, not a cruise and a late brake), and, after `keep in place`, no step moves faster than
-`rules.keep_in_place_speed`. The grammar-constrained decoders choose each progress number inside these
+keeps to its chain when its progress follows the straight ramp of speed from the ego's speed now to the target
+(each step's middle on it): the target step within `rules.target_tolerance` metres, the steps before it within
+`rules.ramp_tolerance` (a steady change of speed that starts now, not a cruise and a late brake); after `keep in
+place` the ramp goes to 0 and no step moves more than `rules.keep_in_place_speed` above it. The grammar-constrained decoders choose each progress number inside these
 windows, so the trajectory carries out the decision the chain wrote; the parser checks the same windows for
 answers from other decoders.
 """
@@ -39,30 +39,30 @@ def target_speed(scene: Scene, future: np.ndarray, settings: PromptSettings) -> 
     return round(speed, settings.precision.speed) + 0.0
 
 
-def progress_window(final: str | None, target: float | None, first: float | None, index: int,
+def progress_window(final: str | None, target: float | None, speed: float | None, index: int,
                     settings: PromptSettings) -> tuple[float, float] | None:
     """(lowest, highest) metres of progress step `index` (0-based) may take after a chain's final action and
-    target, given the trajectory's first step (None before it is written); None where the chain sets no bound."""
-    tol = settings.rules.target_tolerance
-    if final == KEEP_IN_PLACE:
-        return 0.0, settings.rules.keep_in_place_speed * PLAN_STEP
-    if target is None or final is None:
+    target, from the ego's `speed` (m/s); None where the chain sets no bound."""
+    r, n = settings.rules, target_index(settings)
+    if final is None or speed is None or (target is None and final != KEEP_IN_PLACE):
         return None
-    goal, n = target * PLAN_STEP, target_index(settings)
+    goal = 0.0 if final == KEEP_IN_PLACE else target
+    ramp = PLAN_STEP * (speed + (goal - speed) * min((index + 0.5) / (n + 0.5), 1.0))  # at the step's middle
+    if final == KEEP_IN_PLACE:
+        return 0.0, ramp + r.keep_in_place_speed * PLAN_STEP
+    if index < n:
+        return ramp - r.ramp_tolerance, ramp + r.ramp_tolerance
     if index == n:
-        return goal - tol, goal + tol
-    if 0 < index < n and first is not None:
-        ramp = first + (goal - first) * index / n
-        return ramp - settings.rules.ramp_tolerance, ramp + settings.rules.ramp_tolerance
+        return ramp - r.target_tolerance, ramp + r.target_tolerance
     return None
 
 
-def speed_agreement(final: str | None, target: float | None, progress: np.ndarray,
+def speed_agreement(final: str | None, target: float | None, speed: float | None, progress: np.ndarray,
                     settings: PromptSettings) -> str:
     """'ok', or which step's progress (metres per 0.5 s, as written) leaves the window of the chain's target."""
     progress = np.asarray(progress, dtype=float)
     for k in range(min(len(progress), PLAN_POSES)):
-        window = progress_window(final, target, float(progress[0]), k, settings)
+        window = progress_window(final, target, speed, k, settings)
         if window is not None and not window[0] - 1e-9 <= progress[k] <= window[1] + 1e-9:
             said = "keeps in place" if final == KEEP_IN_PLACE else f"reaches {target:g} m/s"
             return (f"the chain {said} but step {k + 1} moves {progress[k]:.1f} m "

@@ -1,7 +1,8 @@
 """What may come next in an answer, token by token: the rules the lean decoder follows (and drafts are checked by).
 
 A rule set walks states: an int >= CHAIN while the answer goes on, a finish string ('stop', 'eos', 'length') once it
-has ended. `expect(state, out)` says what the next token is after the answer so far: FORCED with its id, CHOOSE with its
+has ended. `expect(state, out, context)` says what the next token is after the answer so far (`context`: what
+`context(prompt)` read from the prompt): FORCED with its id, CHOOSE with its
 allowed set (None: the whole vocabulary; a kind of PoseGrammar.allowed, or (kind, low, high) where the chain's
 speed target narrows it), or DONE. `after(state, out)` is the state once `out` (the answer so far) has its
 last token.
@@ -32,8 +33,7 @@ class ChainThenPoses:
     def __init__(self, grammar, eos_id: int, max_chain_tokens: int = 160):
         self.slots = list(grammar.slots())
         self.allowed: dict[str, torch.Tensor] = dict(grammar.allowed)
-        self.narrow = grammar.narrow
-        self.within = grammar.within
+        self.narrow, self.within, self.ego_speed = grammar.narrow, grammar.within, grammar.ego_speed
         self.marker = list(grammar.marker)
         self.eos_id = eos_id
         self.max_chain_tokens = max_chain_tokens
@@ -42,13 +42,17 @@ class ChainThenPoses:
     def first(self) -> int | str:
         return CHAIN if self.max_chain_tokens > 0 else "length"
 
-    def expect(self, state: int | str, out: Sequence[int] = ()) -> tuple[str, object]:
+    def context(self, prompt: str) -> float | None:
+        """What the rules need to know of a prompt: the ego's speed where a speed target narrows the progress."""
+        return self.ego_speed(prompt)
+
+    def expect(self, state: int | str, out: Sequence[int] = (), context=None) -> tuple[str, object]:
         if isinstance(state, str):
             return DONE, state
         if state == CHAIN:
             return CHOOSE, None
         kind, token = self.slots[state]
-        return (FORCED, token) if kind == "token" else (CHOOSE, self.narrow(kind, state, out))
+        return (FORCED, token) if kind == "token" else (CHOOSE, self.narrow(kind, state, out, context))
 
     def after(self, state: int | str, out: Sequence[int]) -> int | str:
         if state == CHAIN:
@@ -74,7 +78,10 @@ class FreeUntilText:
     def first(self) -> int | str:
         return CHAIN if self.max_tokens > 0 else "length"
 
-    def expect(self, state: int | str, out: Sequence[int] = ()) -> tuple[str, object]:
+    def context(self, prompt: str) -> None:
+        return None
+
+    def expect(self, state: int | str, out: Sequence[int] = (), context=None) -> tuple[str, object]:
         return (DONE, state) if isinstance(state, str) else (CHOOSE, None)
 
     def after(self, state: int | str, out: Sequence[int]) -> int | str:

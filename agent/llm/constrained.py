@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import time
 from dataclasses import dataclass
 
@@ -29,6 +30,7 @@ from agent.llm.numeric_tokenizer import decimals, is_number
 from agent.types import PLAN_POSES
 
 OPEN, SEP, NEXT, CLOSE = "[[", ",", "],[", "]]"
+CHAIN_CACHE = 256  # chains whose final action and target the grammar keeps read
 FORCED = (OPEN, SEP, NEXT, CLOSE, "\n")  # the tokens the grammar writes itself
 
 
@@ -68,29 +70,35 @@ class PoseGrammar:
         self.targets = self.route and settings.has_target  # the chain's speed target bounds the progress
         self._chains: dict[tuple[int, ...], tuple] = {}
         self._tokenizer = tokenizer
-        progress = [k for k, (kind, _) in enumerate(self.slots()) if kind == "progress"]
-        self._step_of = {slot: step for step, slot in enumerate(progress)}  # a progress slot -> its plan step
-        self._first = progress[0] if progress else None
+        self._step_of = {slot: step for step, slot in enumerate(
+            k for k, (kind, _) in enumerate(self.slots()) if kind == "progress")}  # a progress slot -> its plan step
+        ego = settings.input["ego"]
+        self._ego_line = re.compile(re.escape(ego.split("{speed}")[0]) + r"(?P<speed>-?\d+(?:\.\d+)?)") \
+            if "{speed}" in ego else None
         marker = tokenizer(settings.output["trajectory"], add_special_tokens=False)["input_ids"]
         self.marker = list(marker)
 
-    def narrow(self, kind: str, state: int, out) -> str | tuple[str, float, float]:
+    def ego_speed(self, prompt: str) -> float | None:
+        """The ego's speed (m/s) as the prompt's Ego line gives it (the start of the target's ramp), else None."""
+        if not self.targets or self._ego_line is None:
+            return None
+        hit = self._ego_line.search(prompt)
+        return float(hit.group("speed")) if hit else None
+
+    def narrow(self, kind: str, state: int, out, speed: float | None = None) -> str | tuple[str, float, float]:
         """The allowed set of number slot `state` after the answer `out` (whose last `state` tokens fill the slots
-        before it): `kind`, or (kind, low, high) where the chain's speed target bounds a progress step
-        (agent.instruct.speed_target), clipped to the kind's range."""
+        before it) for an ego at `speed` (ego_speed): `kind`, or (kind, low, high) where the chain's speed target
+        bounds a progress step (agent.instruct.speed_target), clipped to the kind's range."""
         if not self.targets or kind != "progress":
             return kind
-        written = list(out[len(out) - state:]) if state else []
         chain = tuple(out[:len(out) - state])
         if chain not in self._chains:
-            if len(self._chains) > 256:
+            if len(self._chains) > CHAIN_CACHE:
                 self._chains.clear()
             found = parse_chain(self._tokenizer.decode(list(chain), skip_special_tokens=True), self.settings)
             self._chains[chain] = (None, None) if found is None else (found.final, found.target_speed)
         final, target = self._chains[chain]
-        first = float(self._tokenizer.convert_ids_to_tokens(written[self._first])) \
-            if len(written) > self._first else None
-        window = progress_window(final, target, first, self._step_of[state], self.settings)
+        window = progress_window(final, target, speed, self._step_of[state], self.settings)
         if window is None:
             return kind
         values = self.values[kind]
@@ -167,6 +175,7 @@ class ConstrainedDecoder:
         else:
             state = _State(DynamicCache(config=self.lm.model.config), ids)
         out: list[int] = []
+        speed = self.grammar.ego_speed(prompt)
         marker, n = self.grammar.marker, len(self.grammar.marker)
         finish = "length"
         while len(out) < self.max_chain_tokens:
@@ -185,7 +194,7 @@ class ConstrainedDecoder:
                     state.pending.append(token)
                     out.append(token)
                     continue
-                what = self.grammar.narrow(kind, slot, out)
+                what = self.grammar.narrow(kind, slot, out, speed)
                 allowed = self.grammar.allowed[kind][self.grammar.within(what)]
                 scores = self._step(state)
                 token = int(allowed[scores[allowed].argmax()])

@@ -37,6 +37,7 @@ class _Row:
     drafts: NgramDrafts
     opening: list[int]  # the previous answer's tokens: the draft of the answer's first tokens
     previous: list[float]  # the previous answer's trajectory numbers (pose drafts)
+    context: object = None  # what the rules read from the prompt
     out: list[int] = field(default_factory=list)
     started: float = 0.0
 
@@ -99,7 +100,7 @@ class LeanDecoder:
         previous = self.lm.tokenizer(draft, add_special_tokens=False)["input_ids"] if draft else []
         numbers = self.poses.numbers(previous) if self.poses else []
         self.rows[slot] = _Row(slot, len(ids), cached, ids[cached:], self.rules.first(), NgramDrafts(ids + previous),
-                               previous, numbers, started=time.perf_counter())
+                               previous, numbers, self.rules.context(prompt), started=time.perf_counter())
         return slot
 
     def drop_rows(self) -> None:
@@ -125,7 +126,7 @@ class LeanDecoder:
         else:
             proposed = row.drafts.propose(self.draft_tokens)
         for token in proposed:
-            kind, what = self.rules.expect(state, tail)
+            kind, what = self.rules.expect(state, tail, row.context)
             if kind == DONE or (kind == FORCED and token != what):
                 break
             if kind == CHOOSE and what is not None and token not in self._allowed(what):
@@ -134,7 +135,7 @@ class LeanDecoder:
             draft.append(token)
             tail.append(token)
             state = self.rules.after(state, tail)
-        expects.append(self.rules.expect(state, tail))
+        expects.append(self.rules.expect(state, tail, row.context))
         return draft, expects
 
     # ------------------------------------------------------------ one step for every row
@@ -207,7 +208,7 @@ class LeanDecoder:
             row.pending.append(token)
             break
         while True:
-            kind, what = self.rules.expect(row.state, row.out)
+            kind, what = self.rules.expect(row.state, row.out, row.context)
             if kind != FORCED:
                 return kept
             self._append(row, what)
