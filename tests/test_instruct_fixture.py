@@ -24,12 +24,16 @@ def test_fixture_spans_networks_and_classes():
     assert len({f["expected"] for f in frames}) >= 12
 
 
-@pytest.mark.parametrize("frame", FIXTURE["frames"], ids=lambda f: f"{f['network']}-s{f['seed']}-t{f['time']}")
-def test_final_action_matches_the_hand_label(frame):
+def frame_scene(frame: dict):
+    """A fixture frame's scene: the ego at its speed on the frame's lane path."""
     pts = np.array(frame["lane_path"])
     n = len(pts)
     lane = RoutePath(points=pts, s=geometry.arc_length(pts), speed_limit=np.full(n, 13.89),
                      width=np.full(n, frame["lane_width"]), lane_ids=("lane",), lane_offset=0, dead_end=False,
                      stop_lines=())
-    sc = dataclasses.replace(scene(speed=frame["speed"]), paths=(lane,))
-    assert final_action(sc, np.array(frame["future"]), S) == frame["expected"], frame["note"]
+    return dataclasses.replace(scene(speed=frame["speed"]), paths=(lane,))
+
+
+@pytest.mark.parametrize("frame", FIXTURE["frames"], ids=lambda f: f"{f['network']}-s{f['seed']}-t{f['time']}")
+def test_final_action_matches_the_hand_label(frame):
+    assert final_action(frame_scene(frame), np.array(frame["future"]), S) == frame["expected"], frame["note"]

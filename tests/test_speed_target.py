@@ -1,26 +1,21 @@
 """The chain's speed target: labelled from the future, read back, checked against the steps, held by the decoders."""
 from __future__ import annotations
 
-import dataclasses
-import json
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from agent import geometry
 from agent.instruct.chain import chain_for_plan
 from agent.instruct.parse import parse_output
 from agent.instruct.render import render_input, render_output
 from agent.instruct.route_frame import reference_of, route_to_poses
 from agent.instruct.settings import REPO_ROOT, load_prompts
 from agent.instruct.speed_target import progress_window, speed_agreement, target_index
-from agent.types import PLAN_STEP, PLAN_TIMES, RoutePath
+from agent.types import PLAN_STEP, PLAN_TIMES
 from tests.synthetic_scenes import scene
 
 S = load_prompts(REPO_ROOT / "prompts" / "compact-route-target.yaml")
 ROUTE = load_prompts(REPO_ROOT / "prompts" / "compact-route.yaml")
-CHAIN = ("4. Final action: decelerate and go straight\nSpeed in 3 s: 2.0 m/s\n")
+CHAIN = "4. Final action: decelerate and go straight\nSpeed in 3 s: 2.0 m/s\n"
 
 
 def _braking(speed: float = 10.0, decel: float = 2.0) -> np.ndarray:
@@ -85,16 +80,11 @@ def test_expert_plans_keep_to_the_windows_of_their_own_labels():
     """The 30 hand-checked expert frames across the bundled networks (lane changes, turns, stops): SUMO's driver
     mostly drives within the windows its own chain sets, which the decoders hold the model to (23 of 30 do; the
     others brake later than the ramp or change speed within a lane change)."""
-    frames = json.loads((Path(__file__).parent / "fixtures" / "final_actions.json").read_text())["frames"]
+    from tests.test_instruct_fixture import FIXTURE, frame_scene
+
     agree = 0
-    for frame in frames:
-        pts = np.array(frame["lane_path"])
-        n = len(pts)
-        lane = RoutePath(points=pts, s=geometry.arc_length(pts), speed_limit=np.full(n, 13.89),
-                         width=np.full(n, frame["lane_width"]), lane_ids=("lane",), lane_offset=0, dead_end=False,
-                         stop_lines=())
-        sc = dataclasses.replace(scene(speed=frame["speed"]), paths=(lane,))
-        future = np.array(frame["future"])
+    for frame in FIXTURE["frames"]:
+        sc, future = frame_scene(frame), np.array(frame["future"])
         chain = chain_for_plan(sc, future, S)
         agree += parse_output(render_output(chain, future, S, scene=sc), S, sc).agreement == "ok"
     assert agree >= 20, agree
