@@ -1,11 +1,9 @@
-# The route-relative InstructChain prompt for a compact model: compact-leader.yaml with the trajectory written
-# along the route (16 steps [progress, offset]: metres moved along the current lane's route path in each 0.5 s and
-# metres left of its centre after it; a lane change is an offset toward the neighbouring lane's centre), so that
-# staying on the road is the default the model writes, not a curve it has to draw. The input also says what the
-# rules ahead hold: the lane (width, the ego's offset, the lanes beside it, how far it follows the route), the next
-# speed-limit change, the time until the next signal switches, the next pedestrian crossing with the pedestrians at
-# it, and the cyclists in or beside the lane (metres along the route and left of the lane centre). Lane
-# boundaries are left out: the lane line says the same in fewer numbers.
+# The route-relative InstructChain prompt with a speed target: compact-route.yaml, and after the final action the
+# chain writes the speed the plan reaches in 3 s (`Speed in 3 s: 1.2 m/s`, the speed over the 2.5-3 s step). The
+# trajectory keeps to it: the constrained decoders choose each progress step of the first 3 s near the straight
+# ramp of speed from the ego's speed now to the target (that step within target_tolerance, those before it within
+# ramp_tolerance), and after "keep in place" no more than the ramp down to 0 (agent.instruct.speed_target); so the
+# decision the chain writes is the one the trajectory carries out.
 rules:
   speed_limit_fraction: 0.98    # the highest fraction of the posted limit the ego may drive at (2 % below it:
                                 # a 0.1 m step of progress per 0.5 s is 0.2 m/s, so a plan at the limit rounds above it)
@@ -32,6 +30,8 @@ rules:
   crossing_margin: 1.5          # m: a pedestrian this close to a crossing's surface is at it
   cyclist_margin: 1.5           # m beside the lane's edge within which a cyclist is shown
   cyclist_range: 40.0           # m along the route (behind or ahead) within which cyclists are shown
+  target_tolerance: 0.15        # m: the 2.5-3 s step's progress may stray this far from the target's
+  ramp_tolerance: 0.5           # m: a step before it may stray this far from the ramp from the ego's speed to it
 
 objects:
   max_count: 6                  # nearest objects (by centre distance) rendered in the input
@@ -70,7 +70,7 @@ instructions: |-
   1. Preliminary action: {preliminary_actions}.
   2. Collisions: objects within {warning_distance} m (caution) or {critical_distance} m (critical) in 1 s.
   3. Traffic light, speed limit ({speed_limit_percent}%), lane lines.
-  4. Final action: {final_actions}.
+  4. Final action: {final_actions}; then the speed in 3 s.
   Then "Trajectory:" and 16 steps [progress,offset] of 0.5 s: metres along the lane, metres left of its centre.
 
 # The input: one line per item, in this order. Fields in {braces} are filled by the renderer.
@@ -98,7 +98,7 @@ input:
   cyclist: "{category} {index} {distance} m ahead {offset} m left"
   no_cyclists: "Cyclists: none"
 
-# The response: one line per chain step (step 3 on three lines), then the trajectory.
+# The response: one line per chain step (step 3 on three lines, step 4 with its target), then the trajectory.
 output:
   preliminary: "1. Preliminary action: {action}"
   collisions: "2. Collision considerations: {objects}"
@@ -109,6 +109,7 @@ output:
   speed: "Speed limit: {speed}"
   lane: "Lane lines: {lane}"
   final: "4. Final action: {action}"
+  target: "Speed in 3 s: {speed} m/s"
   trajectory: "Trajectory:"
 
 vocabulary:
