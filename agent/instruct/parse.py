@@ -74,7 +74,8 @@ def parse_output(text: str, settings: PromptSettings, scene: Scene | None = None
     poses = route_to_poses(smooth_steps(steps, ref, speed, accel, limits), ref)
     agreement = lane_agreement(chain, steps, settings)
     if agreement == "ok" and chain is not None and settings.has_target:
-        agreement = speed_agreement(chain.final, chain.target_speed, speed, steps[:, 0], settings)
+        said = round(speed, settings.precision.speed)  # the ego speed as the prompt says it (the decoders' ramp)
+        agreement = speed_agreement(chain.final, chain.target_speed, said, steps[:, 0], settings)
     return ParseResult(True, "ok", poses, chain, agreement, steps)
 
 
