@@ -5,9 +5,9 @@ step that ends at `rules.accel_horizon` (the step the final action's acceleratio
 keeps to its chain when its progress follows the straight ramp of speed from the ego's speed now to the target
 (each step's middle on it): the target step within `rules.target_tolerance` metres, the steps before it within
 `rules.ramp_tolerance` (a steady change of speed that starts now, not a cruise and a late brake); after `keep in
-place` the ramp goes to 0 and no step moves more than `rules.keep_in_place_speed` above it. The grammar-constrained decoders choose each progress number inside these
-windows, so the trajectory carries out the decision the chain wrote; the parser checks the same windows for
-answers from other decoders.
+place` the ramp goes to 0 and no step moves more than `rules.keep_in_place_speed` above it. The grammar-constrained
+decoders choose each progress number inside these windows, so the trajectory carries out the decision the chain
+wrote; the parser checks the same windows for answers from other decoders.
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ def target_index(settings: PromptSettings) -> int:
     return max(int(round(settings.rules.accel_horizon / PLAN_STEP)), 2) - 1
 
 
-def step_speeds(scene: Scene, future: np.ndarray, settings: PromptSettings) -> np.ndarray:
+def _step_speeds(scene: Scene, future: np.ndarray, settings: PromptSettings) -> np.ndarray:
     """The mean speed (m/s) over each 0.5 s step of a future (16, 3): along the route path in the route format
     (the progress the trajectory writes), else the distance between box-centre poses."""
     future = np.asarray(future, dtype=float)
@@ -35,7 +35,7 @@ def step_speeds(scene: Scene, future: np.ndarray, settings: PromptSettings) -> n
 
 def target_speed(scene: Scene, future: np.ndarray, settings: PromptSettings) -> float:
     """The target a future's chain writes: its speed over step target_index, rounded to precision.speed."""
-    speed = max(float(step_speeds(scene, future, settings)[target_index(settings)]), 0.0)
+    speed = max(float(_step_speeds(scene, future, settings)[target_index(settings)]), 0.0)
     return round(speed, settings.precision.speed) + 0.0
 
 
@@ -63,7 +63,7 @@ def speed_agreement(final: str | None, target: float | None, speed: float | None
     progress = np.asarray(progress, dtype=float)
     for k in range(min(len(progress), PLAN_POSES)):
         window = progress_window(final, target, speed, k, settings)
-        if window is not None and not window[0] - 1e-9 <= progress[k] <= window[1] + 1e-9:
+        if window is not None and not window[0] - 1e-6 <= progress[k] <= window[1] + 1e-6:  # the decoders' slack
             said = "keeps in place" if final == KEEP_IN_PLACE else f"reaches {target:g} m/s"
             return (f"the chain {said} but step {k + 1} moves {progress[k]:.1f} m "
                     f"(between {window[0]:.2f} and {window[1]:.2f} m)")
