@@ -88,7 +88,7 @@ class PoseGrammar:
     def narrow(self, kind: str, state: int, out, speed: float | None = None) -> str | tuple[str, float, float]:
         """The allowed set of number slot `state` after the answer `out` (whose last `state` tokens fill the slots
         before it) for an ego at `speed` (ego_speed): `kind`, or (kind, low, high) where the chain's speed target
-        bounds a progress step (agent.instruct.speed_target), clipped to the kind's range."""
+        bounds a progress step (agent.instruct.speed_target; where no number lies in it, the nearest one)."""
         if not self.targets or kind != "progress":
             return kind
         chain = tuple(out[:len(out) - state])
@@ -102,9 +102,11 @@ class PoseGrammar:
         if window is None:
             return kind
         values = self.values[kind]
-        top, bottom = float(values.max()), float(values.min())
-        low, high = min(max(window[0], bottom), top), max(min(window[1], top), bottom)
-        return kind, round(min(low, high), 6), round(max(low, high), 6)
+        low, high = round(window[0], 6), round(window[1], 6)
+        if not self.within((kind, low, high)).any():  # out of range or between two numbers: the nearest one
+            nearest = float(values[(values - 0.5 * (low + high)).abs().argmin()])
+            low = high = nearest
+        return kind, low, high
 
     def within(self, what: str | tuple[str, float, float]) -> torch.Tensor:
         """A boolean mask over `allowed[kind]`: the numbers an allowed set (from narrow) takes."""
