@@ -4,8 +4,7 @@ A rule set walks states: an int >= CHAIN while the answer goes on, a finish stri
 has ended. `expect(state, out, context)` says what the next token is after the answer so far (`context`: what
 `context(prompt)` read from the prompt): FORCED with its id, CHOOSE with its allowed set (None: the whole
 vocabulary; a kind of PoseGrammar.allowed, or (kind, low, high) where the chain's speed target narrows it), or
-DONE. `after(state, out)` is the state once `out` (the answer so far) has its
-last token.
+DONE. `after(state, out)` is the state once `out` (the answer so far) has its last token.
 - ChainThenPoses: the chain freely until the trajectory marker (or EOS, or `max_chain_tokens`), then the slots of
   agent.llm.constrained.PoseGrammar, whatever their kinds: forced tokens and numbers from `grammar.allowed[kind]`.
 - FreeUntilText: free tokens until the text after the trajectory marker closes its list (or an EOS, or
