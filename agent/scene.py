@@ -138,21 +138,22 @@ class RouteTracker:
             if j == lane.index or not other.drivable:
                 continue
             chain = self.roadmap.lane_sequence(other.id, self.route, self.index, self.anchor_pos + horizon + 50.0)
-            if chain.dead_end or not self._reachable(chain, x, y):
+            if chain.dead_end:
                 continue
-            on_lane, _ = geometry.project_to_polyline(np.array([[x, y]]), other.shape,
-                                                      geometry.arc_length(other.shape))
-            self.anchor_lane, self.anchor_pos, self.sequence = other.id, float(on_lane[0]), chain
+            s_here = float(geometry.project_to_polyline(np.array([[x, y]]), chain.points, chain.s)[0][0])
+            if not self._reachable(chain, x, y, s_here):
+                continue
+            first_lane_end = chain.lane_start_s[1] if len(chain.lane_ids) > 1 else chain.s[-1]
+            self.anchor_lane, self.anchor_pos, self.sequence = other.id, min(s_here, float(first_lane_end)), chain
             return True
         return False
 
-    def _reachable(self, chain: LaneSequence, x: float, y: float) -> bool:
-        """Whether the straight way from the ego to the chain's centre DEAD_END_LOOKAHEAD further on stays on the
-        drivable area (across a junction or an adjacent lane, not across the gore of an exit that split off)."""
-        s_here, _ = geometry.project_to_polyline(np.array([[x, y]]), chain.points, chain.s)
-        s_on = min(float(s_here[0]) + DEAD_END_LOOKAHEAD, float(chain.s[-1]))
-        target = (np.interp(s_on, chain.s, chain.points[:, 0]), np.interp(s_on, chain.s, chain.points[:, 1]))
-        way = shapely.LineString([(x, y), target])
+    def _reachable(self, chain: LaneSequence, x: float, y: float, s_here: float) -> bool:
+        """Whether the straight way from the ego (at `s_here` along the chain) to the chain's centre
+        DEAD_END_LOOKAHEAD further on stays on the drivable area (across a junction or an adjacent lane, not across
+        the gore of an exit that split off)."""
+        target = geometry.interpolate_along(chain.points, chain.s, np.array(s_here + DEAD_END_LOOKAHEAD))[:2]
+        way = shapely.LineString([(x, y), tuple(target)])
         return way.difference(self.roadmap.drivable_area).length <= DEAD_END_OFF_ROAD
 
     def _at_route_end(self, seq: LaneSequence) -> bool:
