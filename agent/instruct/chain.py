@@ -20,7 +20,7 @@ from agent.instruct.objects import RenderedObject, select_objects
 from agent.instruct.route_frame import poses_to_route, reference_of
 from agent.instruct.rules_ahead import must_brake_for_limit
 from agent.instruct.settings import KEEP_IN_PLACE, WHERE_COUNT, PromptSettings
-from agent.instruct.speed_target import target_index, target_speed
+from agent.instruct.speed_target import pose_step_speeds, target_index, target_speed
 from agent.types import PLAN_STEP, Scene
 
 CENTERLINE_LENGTH = 50.0  # m of the current lane judged by step 1 (and rendered)
@@ -153,8 +153,7 @@ def lane_contact(scene: Scene) -> str | None:
 def final_action(scene: Scene, future: np.ndarray, settings: PromptSettings) -> str:
     """The final-action key (settings.FINAL_ACTIONS) of a future: (16, 3) box-centre poses at 0.5 ... 8 s."""
     r = settings.rules
-    pts = np.vstack([[0.0, 0.0], np.asarray(future, dtype=float)[:, :2]])
-    step_speed = np.linalg.norm(np.diff(pts, axis=0), axis=1) / PLAN_STEP  # at 0.25, 0.75, ... s
+    step_speed = pose_step_speeds(future)  # at 0.25, 0.75, ... s
     if step_speed.mean() < r.keep_in_place_speed:
         return KEEP_IN_PLACE
     n = target_index(settings) + 1

@@ -23,14 +23,18 @@ def target_index(settings: PromptSettings) -> int:
     return max(int(round(settings.rules.accel_horizon / PLAN_STEP)), 2) - 1
 
 
-def _step_speeds(scene: Scene, future: np.ndarray, settings: PromptSettings) -> np.ndarray:
-    """The mean speed (m/s) over each 0.5 s step of a future (16, 3): along the route path in the route format
-    (the progress the trajectory writes), else the distance between box-centre poses."""
-    future = np.asarray(future, dtype=float)
-    if settings.trajectory_format == "route":
-        return poses_to_route(future, reference_of(scene))[:, 0] / PLAN_STEP
-    pts = np.vstack([[0.0, 0.0], future[:, :2]])
+def pose_step_speeds(future: np.ndarray) -> np.ndarray:
+    """The mean speed (m/s) over each 0.5 s step of a future (16, 3) from the ego's centre: the distance between
+    box-centre poses."""
+    pts = np.vstack([[0.0, 0.0], np.asarray(future, dtype=float)[:, :2]])
     return np.linalg.norm(np.diff(pts, axis=0), axis=1) / PLAN_STEP
+
+
+def _step_speeds(scene: Scene, future: np.ndarray, settings: PromptSettings) -> np.ndarray:
+    """pose_step_speeds, but along the route path in the route format (the progress the trajectory writes)."""
+    if settings.trajectory_format == "route":
+        return poses_to_route(np.asarray(future, dtype=float), reference_of(scene))[:, 0] / PLAN_STEP
+    return pose_step_speeds(future)
 
 
 def target_speed(scene: Scene, future: np.ndarray, settings: PromptSettings) -> float:
