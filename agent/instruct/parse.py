@@ -166,9 +166,9 @@ def parse_trajectory(text: str, settings: PromptSettings) -> tuple[np.ndarray | 
 def _matchers(settings: PromptSettings) -> dict:
     o, v = settings.output, settings.vocabulary
     return {
-        "lines": {name: _template_regex(o[name]) for name in ("preliminary", "collisions", "light", "speed", "lane",
+        "lines": {name: template_regex(o[name]) for name in ("preliminary", "collisions", "light", "speed", "lane",
                                                               "final", "target") if name in o},
-        "object": _template_regex(o["collision_object"]),
+        "object": template_regex(o["collision_object"]),
         "preliminary": _reverse(v["preliminary"]), "light": _reverse(v["light"]),
         "speed": _reverse(v["speed_limit"]), "lane": _reverse(v["lane"]), "level": _reverse(v["level"]),
         "category": _reverse(v["category"]), "final": {settings.final_phrase(a): a for a in FINAL_ACTIONS},
@@ -179,7 +179,8 @@ def _reverse(mapping: dict[str, str]) -> dict[str, str]:
     return {phrase: key for key, phrase in mapping.items()}
 
 
-def _template_regex(template: str) -> re.Pattern:
+def template_regex(template: str) -> re.Pattern:
+    """A one-line template of the prompts file as a regex: each {field} a named group (match a stripped line)."""
     parts = []
     for literal, name, _, _ in string.Formatter().parse(template.strip()):
         parts.append(re.escape(literal))

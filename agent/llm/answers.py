@@ -32,7 +32,8 @@ class ChainThenPoses:
     def __init__(self, grammar, eos_id: int, max_chain_tokens: int = 160):
         self.slots = list(grammar.slots())
         self.allowed: dict[str, torch.Tensor] = dict(grammar.allowed)
-        self.narrow, self.within, self.ego_speed = grammar.narrow, grammar.within, grammar.ego_speed
+        self.narrow, self.within = grammar.narrow, grammar.within
+        self.context = grammar.ego_speed  # what the rules need to know of a prompt: the ego's speed (narrow)
         self.marker = list(grammar.marker)
         self.eos_id = eos_id
         self.max_chain_tokens = max_chain_tokens
@@ -40,10 +41,6 @@ class ChainThenPoses:
 
     def first(self) -> int | str:
         return CHAIN if self.max_chain_tokens > 0 else "length"
-
-    def context(self, prompt: str) -> float | None:
-        """What the rules need to know of a prompt: the ego's speed where a speed target narrows the progress."""
-        return self.ego_speed(prompt)
 
     def expect(self, state: int | str, out: Sequence[int] = (), context=None) -> tuple[str, object]:
         if isinstance(state, str):

@@ -12,16 +12,16 @@ route format) instead of about 100.
 """
 from __future__ import annotations
 
+import bisect
 import copy
 import math
-import re
 import time
 from dataclasses import dataclass
 
 import torch
 from transformers import DynamicCache
 
-from agent.instruct.parse import parse_chain
+from agent.instruct.parse import parse_chain, template_regex
 from agent.instruct.settings import PromptSettings
 from agent.instruct.speed_target import progress_window
 from agent.llm.generate import Generation, encode, prefix_cache
@@ -72,9 +72,8 @@ class PoseGrammar:
         self._tokenizer = tokenizer
         self._step_of = {slot: step for step, slot in enumerate(
             k for k, (kind, _) in enumerate(self.slots()) if kind == "progress")}  # a progress slot -> its plan step
-        ego = settings.input["ego"]
-        self._ego_line = re.compile(re.escape(ego.split("{speed}")[0]) + r"(?P<speed>-?\d+(?:\.\d+)?)") \
-            if "{speed}" in ego else None
+        self._ego_line = template_regex(settings.input["ego"]) if "{speed}" in settings.input["ego"] else None
+        self._sorted = {kind: sorted(v.tolist()) for kind, v in self.values.items()}
         marker = tokenizer(settings.output["trajectory"], add_special_tokens=False)["input_ids"]
         self.marker = list(marker)
 
@@ -82,8 +81,14 @@ class PoseGrammar:
         """The ego's speed (m/s) as the prompt's Ego line gives it (the start of the target's ramp), else None."""
         if not self.targets or self._ego_line is None:
             return None
-        hit = self._ego_line.search(prompt)
-        return float(hit.group("speed")) if hit else None
+        for line in prompt.splitlines():
+            hit = self._ego_line.fullmatch(line.strip())
+            if hit:
+                try:
+                    return float(hit.group("speed"))
+                except ValueError:
+                    return None
+        return None
 
     def narrow(self, kind: str, state: int, out, speed: float | None = None) -> str | tuple[str, float, float]:
         """The allowed set of number slot `state` after the answer `out` (whose last `state` tokens fill the slots
@@ -101,11 +106,11 @@ class PoseGrammar:
         window = progress_window(final, target, speed, self._step_of[state], self.settings)
         if window is None:
             return kind
-        values = self.values[kind]
         low, high = round(window[0], 6), round(window[1], 6)
-        if not self.within((kind, low, high)).any():  # out of range or between two numbers: the nearest one
-            nearest = float(values[(values - 0.5 * (low + high)).abs().argmin()])
-            low = high = nearest
+        values = self._sorted[kind]
+        k = bisect.bisect_left(values, low - 1e-6)
+        if k == len(values) or values[k] > high + 1e-6:  # out of range or between two numbers: the nearest one
+            low = high = min(values, key=lambda v: abs(v - 0.5 * (low + high)))
         return kind, low, high
 
     def within(self, what: str | tuple[str, float, float]) -> torch.Tensor:
