@@ -47,6 +47,8 @@ def test_an_edited_instruction_changes_the_words(tmp_path):
     (lambda d: d["vocabulary"]["speed"].update(keep="accelerate"), r"'vocabulary.speed' phrases must be distinct"),
     (lambda d: d.update(instructions="obey {rule}"), r"'instructions' uses unknown field \{rule\}"),
     (lambda d: d["precision"].update(yaw=1.5), r"'precision.yaw' must be a non-negative integer"),
+    (lambda d: d.update(target_choice="mean"), r"'target_choice' must be one of likeliest, median, got 'mean'"),
+    (lambda d: d.update(target_choice="median"), r"'target_choice' needs the speed target line 'output.target'"),
 ])
 def test_malformed_prompts_fail_in_one_line_naming_the_key(tmp_path, edit, message):
     path = write(tmp_path, edit)

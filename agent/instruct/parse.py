@@ -27,6 +27,7 @@ from agent.instruct.settings import FINAL_ACTIONS, KEEP_IN_PLACE, PromptSettings
 from agent.instruct.speed_target import speed_agreement
 from agent.types import PLAN_POSES, PLAN_STEP, Scene
 
+LANE_SLACK = 1e-3  # m: 'go straight' ends strictly within rules.lane_change_offset of the lane centre
 REVERSE_TOLERANCE = 0.5  # m: a route step may go back this little (rounding), no more
 
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
@@ -122,20 +123,34 @@ def parse_route_steps(text: str, settings: PromptSettings) -> tuple[np.ndarray |
     return steps, "ok"
 
 
-def lane_agreement(chain: Chain | None, steps: np.ndarray, settings: PromptSettings) -> str:
-    """'ok', or how the chain's final lane decision and the route offsets disagree: a lane change must end at
-    least rules.lane_change_offset toward that side, and 'go straight' must end within it of the lane centre."""
-    final = chain.final if chain is not None else None
+def lane_window(final: str | None, settings: PromptSettings) -> tuple[float, float] | None:
+    """The offsets (m) the last step may end at after the chain's final action, or None where it bounds none: a
+    lane change ends at least rules.lane_change_offset toward its side, 'go straight' less than that from the lane
+    centre (the constrained decoders hold the last offset to it; lane_agreement checks it)."""
     if final is None or final == KEEP_IN_PLACE:
+        return None
+    limit, far = settings.rules.lane_change_offset, settings.rules.max_offset
+    if final.endswith("lane_change_left"):
+        return limit, far
+    if final.endswith("lane_change_right"):
+        return -far, -limit
+    if final.endswith("straight"):
+        return -limit + LANE_SLACK, limit - LANE_SLACK
+    return None
+
+
+def lane_agreement(chain: Chain | None, steps: np.ndarray, settings: PromptSettings) -> str:
+    """'ok', or how the chain's final lane decision and the route offsets disagree (the last step's offset outside
+    lane_window)."""
+    final = chain.final if chain is not None else None
+    window = lane_window(final, settings)
+    end = float(steps[-1, 1])
+    if window is None or window[0] - 1e-9 <= end <= window[1] + 1e-9:
         return "ok"
-    end, limit = float(steps[-1, 1]), settings.rules.lane_change_offset
-    if final.endswith("lane_change_left") and end < limit:
-        return f"the chain changes lane to the left but the trajectory ends {end:.1f} m from the lane centre"
-    if final.endswith("lane_change_right") and end > -limit:
-        return f"the chain changes lane to the right but the trajectory ends {end:.1f} m from the lane centre"
-    if final.endswith("straight") and abs(end) >= limit:
+    if final.endswith("straight"):
         return f"the chain keeps its lane but the trajectory ends {end:.1f} m from the lane centre"
-    return "ok"
+    side = "left" if final.endswith("lane_change_left") else "right"
+    return f"the chain changes lane to the {side} but the trajectory ends {end:.1f} m from the lane centre"
 
 
 def parse_trajectory(text: str, settings: PromptSettings) -> tuple[np.ndarray | None, str]:

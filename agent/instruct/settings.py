@@ -64,6 +64,10 @@ WHERE_COUNT = 8  # sectors of 45 degrees counter-clockwise from front
 # curvature repeat one row, which a small model learns far sooner than growing coordinates)
 # "route" = each step as [progress along the route path, lateral offset from its centre] (agent.instruct.route_frame)
 TRAJECTORY_FORMATS = ("poses", "steps", "route")
+# how the constrained decoders choose the number of the chain's speed target: "likeliest" = the most likely token,
+# "median" = the median of the model's distribution over the speeds (steadier from one plan to the next where the
+# model hesitates between two speeds, such as stopping and going on)
+TARGET_CHOICES = ("likeliest", "median")
 _INSTRUCTION_FIELDS = {"preliminary_actions", "warning_distance", "critical_distance", "speed_limit_percent",
                        "approaching_margin", "final_actions"}
 
@@ -136,6 +140,7 @@ class PromptSettings:
     output: dict[str, str]
     vocabulary: dict[str, Any]
     trajectory_format: str = "poses"
+    target_choice: str = "likeliest"
 
     @property
     def has_target(self) -> bool:
@@ -294,8 +299,13 @@ def parse_settings(data: Any, path: Path) -> PromptSettings:
     if trajectory_format not in TRAJECTORY_FORMATS:
         raise ConfigError(f"{path}: 'trajectory_format' must be one of {', '.join(TRAJECTORY_FORMATS)}, "
                           f"got {trajectory_format!r}")
+    target_choice = data.get("target_choice", TARGET_CHOICES[0])
+    if target_choice not in TARGET_CHOICES:
+        raise ConfigError(f"{path}: 'target_choice' must be one of {', '.join(TARGET_CHOICES)}, got {target_choice!r}")
+    if "target_choice" in data and "target" not in out:
+        raise ConfigError(f"{path}: 'target_choice' needs the speed target line 'output.target'")
     settings = PromptSettings(path, rules, objects, precision, texts["template"], texts["system"].strip(),
-                              texts["instructions"].strip(), inp, out, vocab, trajectory_format)
+                              texts["instructions"].strip(), inp, out, vocab, trajectory_format, target_choice)
     settings.instruction()  # every placeholder resolves
     return settings
 

@@ -3,10 +3,11 @@
 A rule set walks states: an int >= CHAIN while the answer goes on, a finish string ('stop', 'eos', 'length') once it
 has ended. `expect(state, out, context)` says what the next token is after the answer so far (`context`: what
 `context(prompt)` read from the prompt): FORCED with its id, CHOOSE with its allowed set (None: the whole
-vocabulary; a kind of PoseGrammar.allowed, or (kind, low, high) where the chain's speed target narrows it), or
-DONE. `after(state, out)` is the state once `out` (the answer so far) has its last token.
-- ChainThenPoses: the chain freely until the trajectory marker (or EOS, or `max_chain_tokens`), then the slots of
-  agent.llm.constrained.PoseGrammar, whatever their kinds: forced tokens and numbers from `grammar.allowed[kind]`.
+vocabulary; (BANNED, ids): the whole vocabulary but those; a kind of PoseGrammar.allowed, or (kind, low, high)
+where the chain narrows it), or DONE. `after(state, out)` is the state once `out` (the answer so far) has its last token.
+- ChainThenPoses: the chain freely until the trajectory marker (or EOS, or `max_chain_tokens`; its speed target's
+  number from `grammar.allowed["target"]`, none of `grammar.chain_bans`), then the slots of agent.llm.constrained.PoseGrammar, whatever their
+  kinds: forced tokens and numbers from `grammar.allowed[kind]`. `choose(kind, scores)` picks among an allowed set.
 - FreeUntilText: free tokens until the text after the trajectory marker closes its list (or an EOS, or
   `max_new_tokens`), for tokenizers that spell numbers digit by digit.
 """
@@ -18,6 +19,7 @@ import torch
 
 CHAIN = -1  # the free part of the answer
 FORCED, CHOOSE, DONE = "forced", "choose", "done"
+BANNED = "banned"  # an allowed set (BANNED, ids): any token but these
 FINISHES = ("stop", "eos", "length")
 
 
@@ -32,7 +34,8 @@ class ChainThenPoses:
     def __init__(self, grammar, eos_id: int, max_chain_tokens: int = 160):
         self.slots = list(grammar.slots())
         self.allowed: dict[str, torch.Tensor] = dict(grammar.allowed)
-        self.narrow, self.within = grammar.narrow, grammar.within
+        self.narrow, self.within, self.choose = grammar.narrow, grammar.within, grammar.choose
+        self.at_target, self.chain_bans = grammar.at_target, grammar.chain_bans
         self.context = grammar.ego_speed  # what the rules need to know of a prompt: the ego's speed (narrow)
         self.marker = list(grammar.marker)
         self.eos_id = eos_id
@@ -46,7 +49,10 @@ class ChainThenPoses:
         if isinstance(state, str):
             return DONE, state
         if state == CHAIN:
-            return CHOOSE, None
+            if self.at_target(out):
+                return CHOOSE, "target"
+            banned = self.chain_bans(out)
+            return CHOOSE, (BANNED, banned) if banned else None
         kind, token = self.slots[state]
         return (FORCED, token) if kind == "token" else (CHOOSE, self.narrow(kind, state, out, context))
 

@@ -7,7 +7,10 @@ each number is the best-scoring token among the numbers of the right precision a
 `trajectory_position` decimals, steps within `rules.max_step` / sqrt(2), yaws at `trajectory_yaw` decimals within
 `rules.max_yaw_step` (steps) or pi (poses); route progress within 0 ... `rules.max_step`, offsets within
 `rules.max_offset`; with a speed target in the chain, each progress step within the target's window,
-agent.instruct.speed_target). So every answer has exactly PLAN_POSES well-formed poses, in 48 forward passes (32 in the
+agent.instruct.speed_target; the last offset where the chain's lane decision puts it, agent.instruct.parse.lane_window).
+The chain's speed target itself is one of the non-negative numbers at the speed's precision, chosen as the prompts
+file's `target_choice` says (the likeliest, or the median of the model's distribution over them); its collisions
+line lists at most `objects.max_count` objects. So every answer has exactly PLAN_POSES well-formed poses, in 48 forward passes (32 in the
 route format) instead of about 100.
 """
 from __future__ import annotations
@@ -21,7 +24,7 @@ from dataclasses import dataclass
 import torch
 from transformers import DynamicCache
 
-from agent.instruct.parse import parse_chain, template_regex
+from agent.instruct.parse import lane_window, parse_chain, template_regex
 from agent.instruct.settings import PromptSettings
 from agent.instruct.speed_target import progress_window
 from agent.llm.generate import Generation, encode, prefix_cache
@@ -61,17 +64,29 @@ class PoseGrammar:
             self.allowed = {"progress": ids(d, 0.0, r.max_step), "offset": ids(d, -r.max_offset, r.max_offset)}
         else:
             self.allowed = {"position": ids(d, -reach, reach), "yaw": ids(p.trajectory_yaw, -yaw_max, yaw_max)}
+        self.targets = self.route and settings.has_target  # the chain's speed target bounds the progress
+        self.target_lead: list[int] = []  # the chain's tokens just before the target's number
+        if self.targets:
+            self.allowed["target"] = torch.tensor(sorted(i for piece, i in numbers if decimals(piece) == p.speed
+                                                         and not piece.startswith("-")), dtype=torch.long)
+            lead = settings.output["target"].split("{speed}")[0]
+            self.target_lead = tokenizer(lead, add_special_tokens=False)["input_ids"]
         if not all(len(v) for v in self.allowed.values()):
-            raise ValueError("the tokenizer has no number tokens at the trajectory's precision")
+            raise ValueError("the tokenizer has no number tokens at the trajectory's or the target's precision")
         pieces = {i: piece for piece, i in numbers}
         self.values = {kind: torch.tensor([float(pieces[i]) for i in ids.tolist()])
                        for kind, ids in self.allowed.items()}
         self.settings = settings
-        self.targets = self.route and settings.has_target  # the chain's speed target bounds the progress
+        lead = settings.output["collisions"].split("{objects}")[0].rstrip()
+        self._collisions_lead = tokenizer(lead, add_special_tokens=False)["input_ids"]
+        self._separator = tokenizer(settings.output["collision_separator"], add_special_tokens=False)["input_ids"][0]
+        self._max_objects = settings.objects.max_count
+        self._by_value = {kind: torch.argsort(v) for kind, v in self.values.items()}
         self._chains: dict[tuple[int, ...], tuple] = {}
         self._tokenizer = tokenizer
         self._step_of = {slot: step for step, slot in enumerate(
             k for k, (kind, _) in enumerate(self.slots()) if kind == "progress")}  # a progress slot -> its plan step
+        self._last_offset = max((k for k, (kind, _) in enumerate(self.slots()) if kind == "offset"), default=-1)
         self._ego_line = template_regex(settings.input["ego"]) if "{speed}" in settings.input["ego"] else None
         self._sorted = {kind: sorted(v.tolist()) for kind, v in self.values.items()}
         marker = tokenizer(settings.output["trajectory"], add_special_tokens=False)["input_ids"]
@@ -92,18 +107,16 @@ class PoseGrammar:
 
     def narrow(self, kind: str, state: int, out, speed: float | None = None) -> str | tuple[str, float, float]:
         """The allowed set of number slot `state` after the answer `out` (whose last `state` tokens fill the slots
-        before it) for an ego at `speed` (ego_speed): `kind`, or (kind, low, high) where the chain's speed target
-        bounds a progress step (agent.instruct.speed_target; where no number lies in it, the nearest one)."""
-        if not self.targets or kind != "progress":
+        before it) for an ego at `speed` (ego_speed): `kind`, or (kind, low, high) where the chain bounds the
+        number: a progress step by its speed target (agent.instruct.speed_target), the last offset by its lane
+        decision (agent.instruct.parse.lane_window); where no number lies in the bounds, the nearest one."""
+        if kind == "progress" and self.targets:
+            final, target = self._chain_of(out, state)
+            window = progress_window(final, target, speed, self._step_of[state], self.settings)
+        elif kind == "offset" and state == self._last_offset:
+            window = lane_window(self._chain_of(out, state)[0], self.settings)
+        else:
             return kind
-        chain = tuple(out[:len(out) - state])
-        if chain not in self._chains:
-            if len(self._chains) > CHAIN_CACHE:
-                self._chains.clear()
-            found = parse_chain(self._tokenizer.decode(list(chain), skip_special_tokens=True), self.settings)
-            self._chains[chain] = (None, None) if found is None else (found.final, found.target_speed)
-        final, target = self._chains[chain]
-        window = progress_window(final, target, speed, self._step_of[state], self.settings)
         if window is None:
             return kind
         low, high = round(window[0], 6), round(window[1], 6)
@@ -112,6 +125,44 @@ class PoseGrammar:
         if k == len(values) or values[k] > high + 1e-6:  # out of range or between two numbers: the nearest one
             low = high = min(values, key=lambda v: abs(v - 0.5 * (low + high)))
         return kind, low, high
+
+    def chain_bans(self, out) -> frozenset[int]:
+        """The tokens the chain may not write next after `out`: the collision separator once its collisions line
+        lists as many objects as an input shows (objects.max_count; a small model may otherwise repeat one object
+        until the chain runs out of tokens)."""
+        start = len(out)
+        while start and out[start - 1] != self.newline:
+            start -= 1
+        line = list(out[start:])
+        if line[:len(self._collisions_lead)] != self._collisions_lead or \
+                line.count(self._separator) < self._max_objects - 1:
+            return frozenset()
+        return frozenset((self._separator,))
+
+    def at_target(self, out) -> bool:
+        """Whether the chain so far (`out`) ends just before its speed target's number."""
+        n = len(self.target_lead)
+        return self.targets and len(out) >= n and list(out[len(out) - n:]) == self.target_lead
+
+    def choose(self, kind: str, scores: torch.Tensor) -> torch.Tensor:
+        """The index into `allowed[kind]` of each row of scores over it (the last dimension; -inf where a narrowed
+        set leaves a number out): the best-scoring number, or for the speed target under `target_choice: median`
+        the smallest speed at which the model's probability, summed from 0 up, reaches one half."""
+        if kind != "target" or self.settings.target_choice == "likeliest":
+            return scores.argmax(dim=-1)
+        order = self._by_value[kind].to(scores.device)
+        mass = torch.softmax(scores.float(), dim=-1)[..., order].cumsum(dim=-1)
+        return order[(mass < 0.5).sum(dim=-1).clamp(max=len(order) - 1)]
+
+    def _chain_of(self, out, state: int) -> tuple[str | None, float | None]:
+        """The final action and speed target of the chain before the trajectory slot `state` (None where unread)."""
+        chain = tuple(out[:len(out) - state])
+        if chain not in self._chains:
+            if len(self._chains) > CHAIN_CACHE:
+                self._chains.clear()
+            found = parse_chain(self._tokenizer.decode(list(chain), skip_special_tokens=True), self.settings)
+            self._chains[chain] = (None, None) if found is None else (found.final, found.target_speed)
+        return self._chains[chain]
 
     def within(self, what: str | tuple[str, float, float]) -> torch.Tensor:
         """A boolean mask over `allowed[kind]`: the numbers an allowed set (from narrow) takes."""
@@ -186,7 +237,13 @@ class ConstrainedDecoder:
         marker, n = self.grammar.marker, len(self.grammar.marker)
         finish = "length"
         while len(out) < self.max_chain_tokens:
-            token = int(self._step(state).argmax())
+            scores = self._step(state)
+            if self.grammar.at_target(out):
+                allowed = self.grammar.allowed["target"]
+                token = int(allowed[self.grammar.choose("target", scores[allowed])])
+            else:
+                scores[list(self.grammar.chain_bans(out))] = float("-inf")
+                token = int(scores.argmax())
             out.append(token)
             state.pending = [token]
             if token == self.eos:
@@ -204,7 +261,7 @@ class ConstrainedDecoder:
                 what = self.grammar.narrow(kind, slot, out, speed)
                 allowed = self.grammar.allowed[kind][self.grammar.within(what)]
                 scores = self._step(state)
-                token = int(allowed[scores[allowed].argmax()])
+                token = int(allowed[self.grammar.choose(kind, scores[allowed])])
                 out.append(token)
                 state.pending = [token]
         text = self.lm.tokenizer.decode(out, skip_special_tokens=True)

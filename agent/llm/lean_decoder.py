@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import torch
 
-from agent.llm.answers import CHAIN, CHOOSE, DONE, FORCED, ChainThenPoses, FreeUntilText
+from agent.llm.answers import BANNED, CHAIN, CHOOSE, DONE, FORCED, ChainThenPoses, FreeUntilText
 from agent.llm.drafts import NgramDrafts, PoseDrafts
 from agent.llm.generate import Generation, encode, eos_ids
 from agent.llm.lean import LeanLlama, head_rows
@@ -129,7 +129,7 @@ class LeanDecoder:
             kind, what = self.rules.expect(state, tail, row.context)
             if kind == DONE or (kind == FORCED and token != what):
                 break
-            if kind == CHOOSE and what is not None and token not in self._allowed(what):
+            if kind == CHOOSE and what is not None and not self._admits(what, token):
                 break
             expects.append((kind, what))
             draft.append(token)
@@ -167,6 +167,12 @@ class LeanDecoder:
                                  s.accepted + kept)
         return finished
 
+    def _admits(self, what, token: int) -> bool:
+        """Whether an allowed set (not None) takes the token."""
+        if isinstance(what, tuple) and what[0] == BANNED:
+            return token not in what[1]
+        return token in self._allowed(what)
+
     def _allowed(self, what) -> set[int]:
         """The token ids of an allowed set: a kind, or (kind, low, high) narrowed by the rules."""
         if len(self.allowed) > NARROWED_CACHE:
@@ -178,9 +184,13 @@ class LeanDecoder:
         return self.allowed[what]
 
     def _choose(self, hidden: torch.Tensor, what) -> list[int]:
-        """The greedy token of each hidden row among the allowed set `what` (None: any token)."""
-        if what is None:
-            return self.lean.logits(hidden).argmax(dim=-1).tolist()
+        """The token of each hidden row among the allowed set `what` (None: any token, the likeliest; else as the
+        rules choose)."""
+        if what is None or (isinstance(what, tuple) and what[0] == BANNED):
+            logits = self.lean.logits(hidden)
+            if what is not None:
+                logits[:, list(what[1])] = float("-inf")
+            return logits.argmax(dim=-1).tolist()
         kind = what if isinstance(what, str) else what[0]
         ids, head = self.heads[kind]
         logits = self.lean.logits(hidden, head)
@@ -188,7 +198,7 @@ class LeanDecoder:
             if what not in self.masks:
                 self.masks[what] = ~self.rules.within(what).to(logits.device)
             logits = logits.masked_fill(self.masks[what], float("-inf"))
-        return [ids[i] for i in logits.argmax(dim=-1).tolist()]
+        return [ids[i] for i in self.rules.choose(kind, logits).tolist()]
 
     def _advance(self, row: _Row, draft: list[int], expects: list, choices: dict[int, int]) -> int:
         """Keep the agreed draft tokens and the model's next choice, then the forced tokens after it; returns how

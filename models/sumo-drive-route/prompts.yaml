@@ -51,6 +51,9 @@ precision:
   trajectory_yaw: 2             # rad
 
 trajectory_format: route
+# the decoders' choice of the chain's speed target: the median of the model's distribution over the speeds
+# (steadier from one plan to the next than the likeliest one where the model hesitates between stopping and going on)
+target_choice: median
 
 template: |-
   ### Instruction:
