@@ -81,7 +81,7 @@ class PoseGrammar:
         self._collisions_lead = tokenizer(lead, add_special_tokens=False)["input_ids"]
         self._separator = tokenizer(settings.output["collision_separator"], add_special_tokens=False)["input_ids"][0]
         self._max_objects = settings.objects.max_count
-        self._by_value = {kind: torch.argsort(v) for kind, v in self.values.items()}
+        self._target_order = torch.argsort(self.values["target"]) if self.targets else None  # by speed
         self._chains: dict[tuple[int, ...], tuple] = {}
         self._tokenizer = tokenizer
         self._step_of = {slot: step for step, slot in enumerate(
@@ -150,7 +150,7 @@ class PoseGrammar:
         the smallest speed at which the model's probability, summed from 0 up, reaches one half."""
         if kind != "target" or self.settings.target_choice == "likeliest":
             return scores.argmax(dim=-1)
-        order = self._by_value[kind].to(scores.device)
+        order = self._target_order.to(scores.device)
         mass = torch.softmax(scores.float(), dim=-1)[..., order].cumsum(dim=-1)
         return order[(mass < 0.5).sum(dim=-1).clamp(max=len(order) - 1)]
 
