@@ -4,10 +4,12 @@ A rule set walks states: an int >= CHAIN while the answer goes on, a finish stri
 has ended. `expect(state, out, context)` says what the next token is after the answer so far (`context`: what
 `context(prompt)` read from the prompt): FORCED with its id, CHOOSE with its allowed set (None: the whole
 vocabulary; (BANNED, ids): the whole vocabulary but those; a kind of PoseGrammar.allowed, or (kind, low, high)
-where the chain narrows it), or DONE. `after(state, out)` is the state once `out` (the answer so far) has its last token.
+where the chain narrows it), or DONE. `after(state, out)` is the state once `out` (the answer so far) has its last
+token.
 - ChainThenPoses: the chain freely until the trajectory marker (or EOS, or `max_chain_tokens`; its speed target's
-  number from `grammar.allowed["target"]`, none of `grammar.chain_bans`), then the slots of agent.llm.constrained.PoseGrammar, whatever their
-  kinds: forced tokens and numbers from `grammar.allowed[kind]`. `choose(kind, scores)` picks among an allowed set.
+  number from `grammar.allowed["target"]`, none of `grammar.chain_bans`), then the slots of
+  agent.llm.constrained.PoseGrammar, whatever their kinds: forced tokens and numbers from `grammar.allowed[kind]`.
+  `choose(kind, scores)` picks among an allowed set.
 - FreeUntilText: free tokens until the text after the trajectory marker closes its list (or an EOS, or
   `max_new_tokens`), for tokenizers that spell numbers digit by digit.
 """

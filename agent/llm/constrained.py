@@ -10,8 +10,8 @@ each number is the best-scoring token among the numbers of the right precision a
 agent.instruct.speed_target; the last offset where the chain's lane decision puts it, agent.instruct.parse.lane_window).
 The chain's speed target itself is one of the non-negative numbers at the speed's precision, chosen as the prompts
 file's `target_choice` says (the likeliest, or the median of the model's distribution over them); its collisions
-line lists at most `objects.max_count` objects. So every answer has exactly PLAN_POSES well-formed poses, in 48 forward passes (32 in the
-route format) instead of about 100.
+line lists at most `objects.max_count` objects. So every answer has exactly PLAN_POSES well-formed poses, in 48
+forward passes (32 in the route format) instead of about 100.
 """
 from __future__ import annotations
 
