@@ -24,7 +24,7 @@ from agent.instruct.chain import Chain, CollisionNote
 from agent.instruct.route_frame import (STRAIGHT_AHEAD, limits_of, reference_along, reference_of,
                                        route_to_poses, smooth_steps)
 from agent.instruct.settings import FINAL_ACTIONS, KEEP_IN_PLACE, PromptSettings
-from agent.instruct.speed_target import speed_agreement
+from agent.instruct.speed_target import in_window, speed_agreement
 from agent.types import PLAN_POSES, PLAN_STEP, Scene
 
 LANE_SLACK = 1e-3  # m: 'go straight' ends strictly within rules.lane_change_offset of the lane centre
@@ -145,7 +145,7 @@ def lane_agreement(chain: Chain | None, steps: np.ndarray, settings: PromptSetti
     final = chain.final if chain is not None else None
     window = lane_window(final, settings)
     end = float(steps[-1, 1])
-    if window is None or window[0] - 1e-9 <= end <= window[1] + 1e-9:
+    if window is None or in_window(end, window):
         return "ok"
     if final.endswith("straight"):
         return f"the chain keeps its lane but the trajectory ends {end:.1f} m from the lane centre"

@@ -17,6 +17,13 @@ from agent.instruct.route_frame import poses_to_route, reference_of
 from agent.instruct.settings import KEEP_IN_PLACE, PromptSettings
 from agent.types import PLAN_POSES, PLAN_STEP, Scene
 
+WINDOW_SLACK = 1e-6  # m: a number this little outside a window the chain sets (float rounding) still lies in it
+
+
+def in_window(value: float, window: tuple[float, float]) -> bool:
+    """Whether a number lies in a (low, high) window the chain sets, within WINDOW_SLACK."""
+    return window[0] - WINDOW_SLACK <= value <= window[1] + WINDOW_SLACK
+
 
 def target_index(settings: PromptSettings) -> int:
     """The 0-based plan step whose speed is the target (it ends at rules.accel_horizon)."""
@@ -67,7 +74,7 @@ def speed_agreement(final: str | None, target: float | None, speed: float | None
     progress = np.asarray(progress, dtype=float)
     for k in range(min(len(progress), PLAN_POSES)):
         window = progress_window(final, target, speed, k, settings)
-        if window is not None and not window[0] - 1e-6 <= progress[k] <= window[1] + 1e-6:  # the decoders' slack
+        if window is not None and not in_window(progress[k], window):
             said = "keeps in place" if final == KEEP_IN_PLACE else f"reaches {target:g} m/s"
             return (f"the chain {said} but step {k + 1} moves {progress[k]:.1f} m "
                     f"(between {window[0]:.2f} and {window[1]:.2f} m)")

@@ -26,7 +26,7 @@ from transformers import DynamicCache
 
 from agent.instruct.parse import lane_window, parse_chain, template_regex
 from agent.instruct.settings import PromptSettings
-from agent.instruct.speed_target import progress_window
+from agent.instruct.speed_target import WINDOW_SLACK, progress_window
 from agent.llm.generate import Generation, encode, prefix_cache
 from agent.llm.model import LanguageModel
 from agent.llm.numeric_tokenizer import decimals, is_number
@@ -121,8 +121,8 @@ class PoseGrammar:
             return kind
         low, high = round(window[0], 6), round(window[1], 6)
         values = self._sorted[kind]
-        k = bisect.bisect_left(values, low - 1e-6)
-        if k == len(values) or values[k] > high + 1e-6:  # out of range or between two numbers: the nearest one
+        k = bisect.bisect_left(values, low - WINDOW_SLACK)
+        if k == len(values) or values[k] > high + WINDOW_SLACK:  # out of range or between two numbers: the nearest one
             low = high = min(values, key=lambda v: abs(v - 0.5 * (low + high)))
         return kind, low, high
 
@@ -170,7 +170,7 @@ class PoseGrammar:
             return torch.ones(len(self.allowed[what]), dtype=torch.bool)
         kind, low, high = what
         values = self.values[kind]
-        return (values >= low - 1e-6) & (values <= high + 1e-6)
+        return (values >= low - WINDOW_SLACK) & (values <= high + WINDOW_SLACK)
 
     @staticmethod
     def supports(tokenizer) -> bool:
